@@ -1,0 +1,39 @@
+# Two commands on a fresh machine with Python >= 3.10 and make:
+#   make demo   -- set up .venv, plan the bundled example survey
+#   make test   -- set up .venv with the test extra, run the whole suite
+PYTHON ?= python3
+VENV   := .venv
+PY     := $(VENV)/bin/python
+STAMP  := $(VENV)/.installed
+
+.PHONY: demo test stress bench clean
+
+$(PY):
+	$(PYTHON) -c 'import sys; sys.exit(sys.version_info < (3, 10))' || { echo "uavmission needs Python >= 3.10 (set PYTHON=...)"; exit 1; }
+	$(PYTHON) -m venv $(VENV)
+
+$(STAMP): pyproject.toml | $(PY)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e '.[test]'
+	touch $(STAMP)
+
+demo: $(STAMP)
+	mkdir -p demo_out
+	$(VENV)/bin/uavmission plan examples/airfield_survey.csv --airspeed 22 --firmware ardupilot \
+		-o demo_out/airfield_survey.plan --waypoints demo_out/airfield_survey.waypoints \
+		--geojson demo_out/airfield_survey.geojson --plot demo_out/airfield_survey.png
+	$(VENV)/bin/uavmission validate demo_out/airfield_survey.plan --airspeed 22 --firmware ardupilot
+
+test: $(STAMP)
+	$(PY) -m pytest -q
+
+stress: $(STAMP)
+	UAVMISSION_STRESS=full $(PY) -m pytest -q -m stress
+
+bench: $(STAMP)
+	$(VENV)/bin/uavmission bench dubins
+	$(VENV)/bin/uavmission bench paper
+	$(VENV)/bin/uavmission bench optimal
+
+clean:
+	rm -rf $(VENV) demo_out build *.egg-info
