@@ -141,3 +141,209 @@ class Mission:
         return {"ardupilot": mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA,
                 "px4": mavlink.MAV_AUTOPILOT_PX4,
                 "generic": mavlink.MAV_AUTOPILOT_GENERIC}[self.firmware]
+
+
+# --- building a mission from sampled waypoints ----------------------------------------
+
+import numpy as np  # noqa: E402
+
+ENDS = ("rtl", "loiter", "land")
+
+
+@dataclass(frozen=True)
+class MissionOptions:
+    """How the mission around the sampled path looks (metres, radians CCW from east).
+
+    * ``altitude_m``: waypoint altitude relative to home (per-target altitudes win;
+      between targets the altitude is interpolated along the path).
+    * ``takeoff_alt_m`` (None: min(60, altitude)), ``takeoff_pitch_deg``;
+      ``takeoff_heading_rad`` (None: from home towards the first waypoint) -- the
+      climb-out direction; PX4/generic get the climb-out point as NAV_TAKEOFF's
+      position, ArduPlane ignores NAV_TAKEOFF's position (written as 0, 0).
+    * ``lead_in_m``: a straight lead-in ending at the first target on its planned
+      heading (None: 5 rho; 0: none), as in the recorded SITL flights.
+    * ``end``: "rtl", "loiter" (NAV_LOITER_UNLIM, radius rho, entered
+      tangentially at the last target, turning as the last turn did unless
+      ``loiter_clockwise`` says) or "land" (DO_LAND_START, NAV_LOITER_TO_ALT of
+      radius rho tangent to the final approach, NAV_LAND at home on
+      ``land_heading_rad`` (None: the take-off heading)).
+    * ``home``: planned home (None: the first target, 0 m AMSL; ArduPilot replaces
+      item 0 with its own home anyway). "land" needs a real home.
+    """
+
+    altitude_m: float = 100.0
+    takeoff_alt_m: float | None = None
+    takeoff_pitch_deg: float = 15.0
+    takeoff_heading_rad: float | None = None
+    lead_in_m: float | None = None
+    end: str = "rtl"
+    land_heading_rad: float | None = None
+    land_approach_alt_m: float = 40.0
+    land_approach_m: float | None = None
+    loiter_clockwise: bool | None = None
+    home: Home | None = None
+
+
+def overhead_items(firmware: str, options: MissionOptions, airspeed: bool = True) -> int:
+    """Mission items besides the sampled waypoints (home, take-off, speed, lead-in, end)."""
+    n = (1 if firmware == "ardupilot" else 0) + 1 + (1 if airspeed else 0)
+    n += 0 if options.lead_in_m == 0 else 1
+    n += {"rtl": 1, "loiter": 1, "land": 3}[options.end]
+    return n
+
+
+def _u(h: float) -> np.ndarray:
+    return np.array([math.cos(h), math.sin(h)])
+
+
+def _left(h: float) -> np.ndarray:
+    return np.array([-math.sin(h), math.cos(h)])
+
+
+def waypoint_altitudes(waypoints, altitude_m: float, target_alt_m=None) -> np.ndarray:
+    """Altitude of each waypoint: its target's (if given and finite), else interpolated
+    along the path between the neighbouring targets' altitudes (``altitude_m`` default)."""
+    m = len(waypoints)
+    tidx = np.asarray(waypoints.target_index)
+    alt_t = np.full(m, np.nan)
+    for i in np.flatnonzero(tidx >= 0):
+        a = np.nan if target_alt_m is None else float(np.asarray(target_alt_m, dtype=float)[tidx[i]])
+        alt_t[i] = a if math.isfinite(a) else float(altitude_m)
+    known = np.flatnonzero(np.isfinite(alt_t))
+    if known.size == 0:
+        return np.full(m, float(altitude_m))
+    return np.interp(np.asarray(waypoints.s, dtype=float), np.asarray(waypoints.s)[known], alt_t[known])
+
+
+def build(waypoints, frame, vehicle, options: MissionOptions | None = None, *,
+          target_alt_m=None, meta: dict | None = None) -> Mission:
+    """The mission for ``waypoints`` (from :func:`uavmission.sample.sample_tour`).
+
+    frame: the :class:`uavmission.geo.LocalFrame` the waypoints are in.
+    vehicle: a :class:`uavmission.vehicle.VehicleModel` (firmware, radius, airspeed).
+    target_alt_m: per-target altitudes relative to home (NaN: ``options.altitude_m``).
+
+    Items (all simple items, MAVLink numbers from pymavlink): [home (ArduPilot)],
+    NAV_TAKEOFF, [DO_CHANGE_SPEED], [lead-in], the sampled NAV_WAYPOINTs with the
+    firmware's hints, then the end ("rtl" / "loiter" / "land").
+    """
+    from .errors import InputError
+
+    opts = options or MissionOptions()
+    if opts.end not in ENDS:
+        raise InputError(f"unknown mission end {opts.end!r}; expected one of {', '.join(ENDS)}")
+    for name in ("altitude_m", "takeoff_pitch_deg", "land_approach_alt_m"):
+        v = getattr(opts, name)
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+            raise InputError(f"{name.replace('_', ' ')} must be a finite number > 0, got {v}")
+    if opts.takeoff_pitch_deg >= 90:
+        raise InputError(f"take-off pitch must be below 90 degrees, got {opts.takeoff_pitch_deg}")
+    if len(waypoints) < 1:
+        raise InputError("no waypoints to build a mission from")
+    prof = vehicle.profile
+    fw = prof.name
+    rho = float(waypoints.rho)
+    GRA = mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT
+    MIS = mavlink.MAV_FRAME_MISSION
+    C = mavlink
+
+    xy = waypoints.xy
+    alts = waypoint_altitudes(waypoints, opts.altitude_m, target_alt_m)
+    lat, lon = frame.to_geodetic(xy[:, 0], xy[:, 1])
+    lat = np.atleast_1d(lat)
+    lon = np.atleast_1d(lon)
+
+    if opts.home is not None:
+        home = opts.home
+        hx, hy = (float(v) for v in frame.to_local(home.lat_deg, home.lon_deg))
+    else:
+        if opts.end == "land":
+            raise InputError("--end land needs the landing site: give --home LAT,LON[,ALT]")
+        home = Home(float(lat[0]), float(lon[0]), 0.0)
+        hx, hy = float(xy[0, 0]), float(xy[0, 1])
+
+    items: list[MissionItem] = []
+
+    def add(command, lat_deg=0.0, lon_deg=0.0, alt=0.0, frame_=GRA, params=(0.0, 0.0, 0.0, 0.0), current=0):
+        items.append(MissionItem.at(len(items), command, lat_deg, lon_deg, alt, frame=frame_,
+                                    params=params, current=current))
+
+    if fw == "ardupilot":
+        add(C.MAV_CMD_NAV_WAYPOINT, home.lat_deg, home.lon_deg, home.alt_amsl_m,
+            frame_=mavlink.MAV_FRAME_GLOBAL, current=1)
+
+    # lead-in: straight, ending at the first waypoint on its heading
+    h0 = float(waypoints.heading[0])
+    lead = 5.0 * rho if opts.lead_in_m is None else float(opts.lead_in_m)
+    if not math.isfinite(lead) or lead < 0:
+        raise InputError(f"lead-in must be a finite number >= 0 m, got {opts.lead_in_m}")
+    first_xy = xy[0] - lead * _u(h0) if lead > 0 else xy[0]
+
+    tk_alt = min(60.0, float(opts.altitude_m)) if opts.takeoff_alt_m is None else float(opts.takeoff_alt_m)
+    if not (math.isfinite(tk_alt) and tk_alt > 0):
+        raise InputError(f"take-off altitude must be a finite number > 0 m, got {opts.takeoff_alt_m}")
+    if opts.takeoff_heading_rad is not None:
+        h_tk = float(opts.takeoff_heading_rad)
+    else:
+        d = first_xy - np.array([hx, hy])
+        h_tk = math.atan2(d[1], d[0]) if float(np.hypot(*d)) > 1.0 else h0
+    climb = tk_alt / math.tan(math.radians(opts.takeoff_pitch_deg))
+    if fw == "ardupilot":
+        add(C.MAV_CMD_NAV_TAKEOFF, 0.0, 0.0, tk_alt, params=(opts.takeoff_pitch_deg, 0, 0, 0))
+    else:
+        cx, cy = np.array([hx, hy]) + climb * _u(h_tk)
+        clat, clon = frame.to_geodetic(cx, cy)
+        add(C.MAV_CMD_NAV_TAKEOFF, float(clat), float(clon), tk_alt, params=(opts.takeoff_pitch_deg, 0, 0, 0))
+
+    if vehicle.airspeed_mps is not None:
+        add(C.MAV_CMD_DO_CHANGE_SPEED, frame_=MIS, params=(0.0, float(vehicle.airspeed_mps), -1.0, 0.0))
+
+    if lead > 0:
+        llat, llon = frame.to_geodetic(first_xy[0], first_xy[1])
+        add(C.MAV_CMD_NAV_WAYPOINT, float(llat), float(llon), float(alts[0]),
+            params=prof.waypoint_params(0.0, rho, on_path=False))
+
+    for i in range(len(waypoints)):
+        add(C.MAV_CMD_NAV_WAYPOINT, float(lat[i]), float(lon[i]), float(alts[i]),
+            params=prof.waypoint_params(float(waypoints.turn_radius[i]), rho))
+
+    last_xy, last_h, last_alt = xy[-1], float(waypoints.heading[-1]), float(alts[-1])
+    if opts.end == "rtl":
+        add(C.MAV_CMD_NAV_RETURN_TO_LAUNCH, frame_=MIS)
+    elif opts.end == "loiter":
+        cw = opts.loiter_clockwise
+        if cw is None:
+            turns = np.asarray(waypoints.turn_radius)[np.asarray(waypoints.turn_radius) != 0]
+            cw = bool(turns[-1] > 0) if turns.size else True
+        centre = last_xy + (-rho if cw else rho) * _left(last_h)
+        clat, clon = frame.to_geodetic(centre[0], centre[1])
+        add(C.MAV_CMD_NAV_LOITER_UNLIM, float(clat), float(clon), last_alt,
+            params=(0.0, 0.0, prof.loiter_radius(rho, cw), 0.0))
+    else:  # land at home on the approach heading
+        h_land = h_tk if opts.land_heading_rad is None else float(opts.land_heading_rad)
+        app_alt = float(opts.land_approach_alt_m)
+        app = 10.0 * app_alt if opts.land_approach_m is None else float(opts.land_approach_m)
+        if not (math.isfinite(app) and app > 0):
+            raise InputError(f"landing approach must be a finite number > 0 m, got {opts.land_approach_m}")
+        touch = np.array([hx, hy])
+        a = touch - app * _u(h_land)
+        cw = opts.loiter_clockwise
+        if cw is None:  # circle on the side of the approach the vehicle comes from
+            rel = last_xy - a
+            u = _u(h_land)
+            cw = float(u[0] * rel[1] - u[1] * rel[0]) < 0.0
+        centre = a + (-rho if cw else rho) * _left(h_land)
+        alat, alon = frame.to_geodetic(a[0], a[1])
+        clat, clon = frame.to_geodetic(centre[0], centre[1])
+        add(C.MAV_CMD_DO_LAND_START, float(alat), float(alon), 0.0)
+        add(C.MAV_CMD_NAV_LOITER_TO_ALT, float(clat), float(clon), app_alt,
+            params=(1.0, prof.loiter_radius(rho, cw), 0.0, 0.0))
+        add(C.MAV_CMD_NAV_LAND, home.lat_deg, home.lon_deg, 0.0)
+
+    info = {"rho_m": rho, "firmware": fw, "waypoints": len(waypoints),
+            "targets": int(np.count_nonzero(waypoints.is_target)), "lead_in_m": lead,
+            "takeoff_heading_rad": h_tk, "end": opts.end}
+    if meta:
+        info.update(meta)
+    return Mission(items=tuple(items), firmware=fw, home=home,
+                   cruise_speed_mps=vehicle.airspeed_mps, meta=info)

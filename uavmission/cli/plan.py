@@ -1,7 +1,251 @@
-"""`uavmission plan` (placeholder until its issue lands)."""
+"""``uavmission plan TARGETS -o mission.plan``: targets file in, flyable mission files out.
+
+Also the shared planning flags: :func:`add_planning_arguments` and
+:func:`planning_options_from_args` give ``upload`` and ``sitl run`` the same
+options (their result is the keyword arguments of
+:func:`uavmission.pipeline.plan_mission`).
+"""
 
 from __future__ import annotations
 
+import argparse
+import json
+import math
+import os
+import sys
+from pathlib import Path
+
+from ..errors import InputError
+
+HELP = "plan a curvature-bounded mission through a targets file"
+
+
+def add_planning_arguments(parser: argparse.ArgumentParser) -> None:
+    """The vehicle and mission options (kwargs of ``plan_mission`` via :func:`planning_options_from_args`)."""
+    v = parser.add_argument_group("vehicle (the turn radius: --radius, or --airspeed with the rest defaulting "
+                                  "to the firmware's own values)")
+    v.add_argument("--radius", type=float, metavar="M", help="minimum turn radius, used exactly (m)")
+    v.add_argument("--airspeed", type=float, metavar="V",
+                   help="cruise airspeed (m/s): derives the radius and sets DO_CHANGE_SPEED")
+    v.add_argument("--bank", type=float, metavar="DEG", help="bank limit (default: the firmware's, "
+                   "ArduPlane ROLL_LIMIT_DEG 45, PX4 FW_R_LIM 50)")
+    v.add_argument("--wind", type=float, metavar="W", default=None, help="worst wind speed (m/s, default 0)")
+    v.add_argument("--l1-period", type=float, metavar="S", help="ArduPlane NAVL1_PERIOD (default 17)")
+    v.add_argument("--l1-damping", type=float, metavar="Z", help="ArduPlane NAVL1_DAMPING (default 0.75)")
+    v.add_argument("--firmware", choices=("ardupilot", "px4", "generic"), default="ardupilot",
+                   help="autopilot: where the turn hints go, home item, item limit (default ardupilot)")
+    m = parser.add_argument_group("mission")
+    m.add_argument("--altitude", type=float, metavar="M", default=100.0,
+                   help="waypoint altitude relative to home (default 100; per-target altitudes win)")
+    m.add_argument("--home", metavar="LAT,LON[,ALT]",
+                   help="planned home / landing site (degrees, metres AMSL; default: the first target)")
+    m.add_argument("--takeoff-alt", type=float, metavar="M", help="take-off altitude (default min(60, --altitude))")
+    m.add_argument("--takeoff-pitch", type=float, metavar="DEG", default=15.0, help="take-off pitch (default 15)")
+    m.add_argument("--takeoff-heading", type=float, metavar="DEG",
+                   help="runway / climb-out heading, compass degrees (default: towards the first waypoint)")
+    m.add_argument("--lead-in", type=float, metavar="M",
+                   help="straight lead-in to the first target on its heading (default 5 x radius; 0: none)")
+    m.add_argument("--end", choices=("rtl", "loiter", "land"), default="rtl", help="how the mission ends")
+    m.add_argument("--land-heading", type=float, metavar="DEG",
+                   help="final approach heading for --end land, compass degrees (default: take-off heading)")
+    p = parser.add_argument_group("planning")
+    p.add_argument("--method", choices=("optimal", "approx"), default="optimal",
+                   help="optimal (certified near-optimal, default) or approx (the 1+pi/3 paper algorithm)")
+    p.add_argument("--tolerance", type=float, metavar="M", default=1.0,
+                   help="how far the waypoint polyline may leave the path (default 1 m)")
+    p.add_argument("--max-items", type=int, metavar="N", help="mission item limit (default per firmware)")
+    p.add_argument("--start-heading", type=float, metavar="DEG", help="heading at the first target, compass degrees")
+    p.add_argument("--end-heading", type=float, metavar="DEG", help="heading at the last target, compass degrees")
+    p.add_argument("--closed", action="store_true", help="return to the first target at the end")
+    p.add_argument("--time-budget", type=float, metavar="S", default=10.0,
+                   help="optimal planner's time budget for certifying (default 10 s)")
+
+
+def _heading(name: str, value):
+    if value is None:
+        return None
+    if not math.isfinite(value):
+        raise InputError(f"{name} must be a finite compass heading in degrees, got {value}")
+    from ..geo import compass_deg_to_heading_rad
+    return float(compass_deg_to_heading_rad(value))
+
+
+def parse_home(text: str | None):
+    """``"LAT,LON[,ALT]"`` -> (lat, lon[, alt]) with range checks; None passes through."""
+    if text is None:
+        return None
+    parts = [p.strip() for p in str(text).split(",")]
+    if len(parts) not in (2, 3):
+        raise InputError(f"--home {text!r}: expected LAT,LON or LAT,LON,ALT")
+    try:
+        vals = [float(p) for p in parts]
+    except ValueError:
+        raise InputError(f"--home {text!r}: not numbers") from None
+    if not all(math.isfinite(v) for v in vals):
+        raise InputError(f"--home {text!r}: values must be finite")
+    if abs(vals[0]) > 90 or abs(vals[1]) > 180:
+        raise InputError(f"--home {text!r}: latitude must be in [-90, 90] and longitude in [-180, 180]")
+    return tuple(vals)
+
+
+def planning_options_from_args(args: argparse.Namespace) -> dict:
+    """Keyword arguments for :func:`uavmission.pipeline.plan_mission` from the shared flags."""
+    derived = {"--bank": args.bank, "--wind": args.wind, "--l1-period": args.l1_period,
+               "--l1-damping": args.l1_damping}
+    if args.radius is not None:
+        given = [k for k, v in derived.items() if v is not None]
+        if given:
+            raise InputError(f"{', '.join(given)} derive the turn radius; they cannot be combined with --radius")
+    elif args.airspeed is None:
+        raise InputError("give the turn radius (--radius M) or the airspeed (--airspeed M/S)")
+    if args.max_items is not None and args.max_items < 1:
+        raise InputError(f"--max-items must be >= 1, got {args.max_items}")
+    for flag, val in (("--time-budget", args.time_budget), ("--takeoff-pitch", args.takeoff_pitch)):
+        if not (math.isfinite(val) and val > 0):
+            raise InputError(f"{flag} must be a finite number > 0, got {val}")
+    if args.lead_in is not None and not (math.isfinite(args.lead_in) and args.lead_in >= 0):
+        raise InputError(f"--lead-in must be a finite number >= 0, got {args.lead_in}")
+    if args.takeoff_alt is not None and not (math.isfinite(args.takeoff_alt) and args.takeoff_alt > 0):
+        raise InputError(f"--takeoff-alt must be a finite number > 0, got {args.takeoff_alt}")
+    if args.land_heading is not None and args.end != "land":
+        raise InputError("--land-heading only applies with --end land")
+    return {
+        "radius_m": args.radius, "airspeed_mps": args.airspeed, "bank_deg": args.bank,
+        "wind_mps": 0.0 if args.wind is None else args.wind, "l1_period_s": args.l1_period,
+        "l1_damping": args.l1_damping, "firmware": args.firmware, "method": args.method,
+        "altitude_m": args.altitude, "tolerance_m": args.tolerance, "max_items": args.max_items,
+        "takeoff_alt_m": args.takeoff_alt, "takeoff_pitch_deg": args.takeoff_pitch,
+        "takeoff_heading_rad": _heading("--takeoff-heading", args.takeoff_heading),
+        "end": args.end, "land_heading_rad": _heading("--land-heading", args.land_heading),
+        "lead_in_m": args.lead_in, "home": parse_home(args.home),
+        "start_heading_rad": _heading("--start-heading", args.start_heading),
+        "end_heading_rad": _heading("--end-heading", args.end_heading),
+        "closed": bool(args.closed), "time_budget_s": args.time_budget,
+    }
+
 
 def register(sub) -> None:
-    pass
+    parser = sub.add_parser("plan", help=HELP, description=__doc__.split("\n\n")[0],
+                            formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("targets", metavar="TARGETS",
+                        help="targets: CSV (lat,lon[,alt][,name]), GeoJSON, KML, QGC .plan or WPL .waypoints")
+    out = parser.add_argument_group("outputs (all written together, only when everything succeeded)")
+    out.add_argument("-o", "--output", metavar="FILE", help="the mission: FILE.plan (QGC) or FILE.waypoints (WPL 110)")
+    out.add_argument("--waypoints", metavar="FILE", help="also a Mission Planner WPL 110 .waypoints file")
+    out.add_argument("--geojson", metavar="FILE", help="path, waypoints and targets as GeoJSON")
+    out.add_argument("--kml", metavar="FILE", help="path, waypoints and targets as KML")
+    out.add_argument("--plot", metavar="FILE.png", help="a map of the plan (PNG)")
+    out.add_argument("--params", metavar="FILE", help="matching autopilot parameters (ArduPlane .param / PX4 QGC params)")
+    out.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
+    add_planning_arguments(parser)
+    parser.set_defaults(func=run)
+
+
+def _mission_text(path: str, mission) -> str:
+    from ..formats.plan import write_plan
+    from ..formats.wpl import write_wpl
+
+    ext = Path(path).suffix.lower()
+    if ext == ".plan":
+        return write_plan(mission)
+    if ext in (".waypoints", ".txt", ".wpl", ".mission"):
+        return write_wpl(mission)
+    raise InputError(f"{path}: unknown mission file extension {ext or '(none)'!r}; "
+                     "use .plan (QGroundControl) or .waypoints (Mission Planner)")
+
+
+def _check_output(flag: str, path: str, suffixes: tuple[str, ...] | None = None) -> None:
+    p = Path(path)
+    folder = p.parent if str(p.parent) else Path(".")
+    if not folder.is_dir():
+        raise InputError(f"{flag} {path}: output folder {folder} does not exist")
+    if p.is_dir():
+        raise InputError(f"{flag} {path}: is a directory")
+    if suffixes is not None and p.suffix.lower() not in suffixes:
+        raise InputError(f"{flag} {path}: expected a file ending in {' or '.join(suffixes)}")
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..formats import read_targets
+    from ..pipeline import plan_mission
+
+    outputs = {"-o": args.output, "--waypoints": args.waypoints, "--geojson": args.geojson,
+               "--kml": args.kml, "--plot": args.plot, "--params": args.params}
+    if not any(outputs.values()) and not args.json:
+        raise InputError("nothing to write: give -o FILE.plan (and/or --waypoints, --geojson, --kml, "
+                         "--plot, --params, --json)")
+    suffixes = {"-o": (".plan", ".waypoints", ".txt", ".wpl", ".mission"), "--plot": (".png",)}
+    seen: dict[str, str] = {}
+    for flag, path in outputs.items():
+        if path:
+            _check_output(flag, path, suffixes.get(flag))
+            key = os.path.abspath(path)
+            if key in seen:
+                raise InputError(f"{flag} {path}: the same file as {seen[key]}")
+            if os.path.exists(args.targets) and os.path.abspath(args.targets) == key:
+                raise InputError(f"{flag} {path}: would overwrite the targets file")
+            seen[key] = flag
+    if args.params and args.firmware == "generic":
+        raise InputError("--params needs --firmware ardupilot or px4 (generic has no parameter names)")
+    kwargs = planning_options_from_args(args)
+    targets = read_targets(args.targets)
+    planned = plan_mission(targets, **kwargs)
+
+    files: dict[str, str | bytes] = {}
+    if args.output:
+        files[args.output] = _mission_text(args.output, planned.mission)
+    if args.waypoints:
+        from ..formats.wpl import write_wpl
+        files[args.waypoints] = write_wpl(planned.mission)
+    if args.geojson or args.kml:
+        from ..formats import geo as fgeo
+        if args.geojson:
+            files[args.geojson] = fgeo.write_geojson(planned)
+        if args.kml:
+            files[args.kml] = fgeo.write_kml(planned)
+    if args.plot:
+        from ..plot import plot_png
+        files[args.plot] = plot_png(planned)
+    if args.params:
+        from ..params import params_text
+        files[args.params] = params_text(planned)
+    if files:
+        from .._io import atomic_write_many
+        atomic_write_many(files)
+
+    for w in planned.warnings:
+        print(f"uavmission: warning: {w}", file=sys.stderr)
+    summary = planned.summary()
+    summary["outputs"] = {flag: path for flag, path in outputs.items() if path}
+    if args.json:
+        print(json.dumps(summary, indent=2, allow_nan=False, default=_json_default))
+    else:
+        print(_human(summary))
+    return 0
+
+
+def _json_default(o):
+    try:
+        import numpy as np
+        if isinstance(o, np.generic):
+            return o.item()
+    except ImportError:  # pragma: no cover
+        pass
+    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
+
+
+def _human(s: dict) -> str:
+    v = s["vehicle"]
+    rule = {"explicit": "as given", "bank": "bank limit x margin", "L1": "L1 limit x margin"}[v["rule"]]
+    lb = s["lower_bound_m"]
+    bound = "" if lb is None else f" (lower bound {lb:.1f} m, gap {100 * s['gap']:.2f}%)"
+    lines = [f"{s['source']}: {s['targets']} targets, turn radius {s['turn_radius_m']:.1f} m ({rule}), "
+             f"{s['method']} path {s['length_m']:.1f} m{bound}",
+             f"{s['waypoints']} waypoints within {s['max_deviation_m']:.2f} m of the path, "
+             f"{s['items']} items for {s['firmware']}, end {s['end']}"]
+    for flag, path in s["outputs"].items():
+        lines.append(f"  wrote {path}")
+    return "\n".join(lines)
+
+
+__all__ = ["register", "run", "add_planning_arguments", "planning_options_from_args", "parse_home"]

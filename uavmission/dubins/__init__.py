@@ -1,0 +1,146 @@
+# API stable: shortest_length, shortest_path, DubinsPath, Segment, word_length,
+# length_matrix, length_matrices, WORDS (signatures below will not change).
+"""Dubins geometry: shortest curvature-bounded paths between two poses.
+
+Conventions: metres, x east, y north, headings in radians counter-clockwise from
+east; a pose is (x, y, heading_rad); ``rho`` is the minimum turn radius (m).
+
+    shortest_length(q0, q1, rho) -> ndarray       poses (..., 3), broadcasting
+    shortest_path(q0, q1, rho) -> DubinsPath      one pair
+    word_length(q0, q1, rho, word) -> ndarray     one word ("LSL"...), inf if infeasible
+    length_matrix(p0, p1, headings0, headings1, rho) -> (k0, k1)
+        shortest lengths from point p0 with each heading in headings0 to point p1
+        with each heading in headings1 (the batched numba kernel)
+    length_matrices(points, headings, rho) -> (n-1, k, k)
+        the same for every consecutive pair points[e] -> points[e+1], one call
+
+Degenerate cases: identical poses give length 0 (not a loop); a goal on the
+start's turning circle is a single arc; no path carries a spurious 2 pi rho loop
+(arc angles within 1e-9 rad of 2 pi count as 0). Ties between words go to the
+first in ``WORDS`` order. The first call of each kernel compiles (numba, cached
+on disk for later processes).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import kernel as _k
+from .kernel import WORDS
+from .path import DubinsPath, Segment
+
+__all__ = ["shortest_length", "shortest_path", "word_length", "length_matrix", "length_matrices",
+           "DubinsPath", "Segment", "WORDS"]
+
+
+def _check_rho(rho) -> float:
+    try:
+        r = float(rho)
+    except (TypeError, ValueError):
+        raise ValueError(f"turn radius rho must be a number, got {rho!r}") from None
+    if not np.isfinite(r) or r <= 0.0:
+        raise ValueError(f"turn radius rho must be finite and > 0, got {r}")
+    return r
+
+
+def _check_finite(name: str, a: np.ndarray, width: int) -> None:
+    ok = np.isfinite(a)
+    if not ok.all():
+        if a.ndim == 0 or width == 0:
+            raise ValueError(f"{name} is not finite: {a.tolist()}")
+        flat = a.reshape(-1, width) if width > 1 else a.reshape(-1)
+        rows = ~np.isfinite(flat).all(axis=1) if width > 1 else ~np.isfinite(flat)
+        bad = int(np.flatnonzero(rows)[0])
+        idx = [int(i) for i in np.unravel_index(bad, a.shape[:-1] if width > 1 else a.shape)]
+        where = f"{name}{idx}" if idx else name
+        raise ValueError(f"{where} is not finite: {flat[bad].tolist()}")
+
+
+def _poses(name: str, q) -> np.ndarray:
+    a = np.asarray(q, dtype=float)
+    if a.ndim == 0 or a.shape[-1] != 3:
+        raise ValueError(f"{name} must be pose(s) of shape (..., 3) = (x, y, heading_rad), got shape {a.shape}")
+    _check_finite(name, a, 3)
+    return a
+
+
+def _pair_call(q0, q1, rho, word: int) -> np.ndarray:
+    r = _check_rho(rho)
+    a = _poses("q0", q0)
+    b = _poses("q1", q1)
+    try:
+        shape = np.broadcast_shapes(a.shape[:-1], b.shape[:-1])
+    except ValueError:
+        raise ValueError(f"q0 shape {a.shape} and q1 shape {b.shape} do not broadcast") from None
+    a = np.broadcast_to(a, shape + (3,)).reshape(-1, 3)
+    b = np.broadcast_to(b, shape + (3,)).reshape(-1, 3)
+    cols = [np.ascontiguousarray(c) for c in (a[:, 0], a[:, 1], a[:, 2], b[:, 0], b[:, 1], b[:, 2])]
+    out = _k.pair_lengths(*cols, r, word)
+    return out.reshape(shape)
+
+
+def shortest_length(q0, q1, rho: float) -> np.ndarray:
+    """Shortest Dubins length (m) from poses ``q0`` to ``q1`` ((..., 3), broadcasting).
+
+    Returns an array of the broadcast shape (0-d for two single poses).
+    """
+    return _pair_call(q0, q1, rho, -1)
+
+
+def word_length(q0, q1, rho: float, word: str) -> np.ndarray:
+    """Length (m) of the path of one ``word`` ("LSL", ..., "LRL"); inf where it does not exist."""
+    if word not in _k.WORD_INDEX:
+        raise ValueError(f"unknown Dubins word {word!r}; expected one of {', '.join(WORDS)}")
+    return _pair_call(q0, q1, rho, _k.WORD_INDEX[word])
+
+
+def shortest_path(q0, q1, rho: float) -> DubinsPath:
+    """The shortest Dubins path from pose ``q0`` to pose ``q1`` (each (x, y, heading_rad))."""
+    r = _check_rho(rho)
+    a = _poses("q0", q0)
+    b = _poses("q1", q1)
+    if a.shape != (3,) or b.shape != (3,):
+        raise ValueError(f"shortest_path takes one pose pair, got shapes {a.shape} and {b.shape}")
+    w, t, p, q = _k.pair_path(float(a[0]), float(a[1]), float(a[2]),
+                              float(b[0]), float(b[1]), float(b[2]), r)
+    return DubinsPath(a, b, r, WORDS[w], np.array([t, p, q]) * r)
+
+
+def _point(name: str, p) -> np.ndarray:
+    a = np.asarray(p, dtype=float)
+    if a.shape != (2,):
+        raise ValueError(f"{name} must be a point (x, y), got shape {a.shape}")
+    _check_finite(name, a, 0)
+    return a
+
+
+def _headings(name: str, h) -> np.ndarray:
+    a = np.ascontiguousarray(np.asarray(h, dtype=float).reshape(-1) if np.ndim(h) <= 1 else h, dtype=float)
+    if a.ndim != 1:
+        raise ValueError(f"{name} must be a 1-d array of headings (rad), got shape {np.shape(h)}")
+    _check_finite(name, a, 1)
+    return a
+
+
+def length_matrix(p0, p1, headings0, headings1, rho: float) -> np.ndarray:
+    """(k0, k1) shortest lengths (m) from (p0, headings0[i]) to (p1, headings1[j])."""
+    r = _check_rho(rho)
+    a = _point("p0", p0)
+    b = _point("p1", p1)
+    h0 = _headings("headings0", headings0)
+    h1 = _headings("headings1", headings1)
+    return _k.grid_lengths(float(b[0] - a[0]), float(b[1] - a[1]), h0, h1, r)
+
+
+def length_matrices(points, headings, rho: float) -> np.ndarray:
+    """(n-1, k, k): ``length_matrix(points[e], points[e+1], headings, headings, rho)`` for all e.
+
+    One parallel call for a whole tour's consecutive pairs (the planners' inner loop).
+    """
+    r = _check_rho(rho)
+    pts = np.asarray(points, dtype=float)
+    if pts.ndim != 2 or pts.shape[1] != 2:
+        raise ValueError(f"points must have shape (n, 2), got {pts.shape}")
+    _check_finite("points", pts, 2)
+    h = _headings("headings", headings)
+    return _k.grids_lengths(np.ascontiguousarray(pts[:, 0]), np.ascontiguousarray(pts[:, 1]), h, r)

@@ -1,0 +1,156 @@
+"""Sampling a tour into waypoints: sagitta bound, targets, hints, item budget."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from uavmission.dubins import shortest_path
+from uavmission.errors import InputError, MissionTooLargeError
+from uavmission.plan.tour import Tour
+from uavmission.sample import arc_step_rad, sample_tour
+
+
+def _tour(points, headings, rho, closed=False):
+    pts = np.asarray(points, dtype=float)
+    h = np.asarray(headings, dtype=float)
+    legs = [shortest_path((*pts[i], h[i]), (*pts[i + 1], h[i + 1]), rho) for i in range(len(pts) - 1)]
+    if closed:
+        legs.append(shortest_path((*pts[-1], h[-1]), (*pts[0], h[0]), rho))
+    return Tour(points=pts, rho=rho, headings=h, legs=tuple(legs), method="test", closed=closed)
+
+
+ZIGZAG = ([[0, 0], [400, 0], [400, 400], [0, 300], [250, 620]],
+          [0.0, math.pi / 2, math.pi, -math.pi / 2, 0.3])
+
+
+def _seg_dist(p, a, b):
+    """Distance from points p (m, 2) to segment a-b."""
+    d = b - a
+    dd = float(d @ d)
+    t = np.clip(((p - a) @ d) / dd, 0, 1) if dd > 0 else np.zeros(len(p))
+    return np.hypot(*(p - (a + t[:, None] * d)).T)
+
+
+def _polyline_dist(p, poly):
+    return np.min(np.stack([_seg_dist(p, poly[i], poly[i + 1]) for i in range(len(poly) - 1)]), axis=0)
+
+
+def test_step_formula():
+    # sagitta rho (1 - cos(step/2)) == tolerance at the step
+    for rho, tol in ((80.0, 1.0), (23.0, 0.5), (300.0, 2.0)):
+        step = arc_step_rad(rho, tol)
+        assert rho * (1 - math.cos(step / 2)) == pytest.approx(tol, rel=1e-9)
+    assert arc_step_rad(10.0, 50.0) == pytest.approx(math.pi)
+    assert arc_step_rad(80.0, 1.0, math.radians(10)) == pytest.approx(math.radians(10))
+
+
+@pytest.mark.parametrize("rho, tol", [(80.0, 1.0), (60.0, 0.25), (40.0, 3.0)])
+def test_chords_within_tolerance_and_minimal(rho, tol):
+    tour = _tour(*ZIGZAG, rho=rho)
+    w = sample_tour(tour, tolerance_m=tol)
+    xy = w.xy
+    step = 2 * math.acos(1 - tol / rho)
+    s0 = 0.0
+    for seg_leg in tour.legs:
+        for seg in seg_leg.segments:
+            s1 = s0 + seg.length_m
+            if seg.kind == "S" or seg.length_m < 1e-6:
+                s0 = s1
+                continue
+            on = np.flatnonzero((w.s > s0 + 1e-9) & (w.s <= s1 + 1e-9))
+            s0 = s1
+            c = np.asarray(seg.centre)
+            assert np.allclose(np.hypot(*(xy[on] - c).T), rho, atol=1e-6)
+            theta = seg.length_m / rho
+            k = len(on)
+            assert k == math.ceil(theta / step - 1e-9)  # as few chords as the bound allows
+            # each chord's midpoint leaves the circle by the sagitta rho - sqrt(rho^2 - (c/2)^2)
+            pts = np.vstack([np.asarray(seg.start[:2])[None], xy[on]])
+            chords = np.hypot(*np.diff(pts, axis=0).T)
+            sag = rho - np.sqrt(rho ** 2 - (chords / 2) ** 2)
+            assert sag.max() <= tol + 1e-9
+    # the whole polyline stays within the tolerance of the path, both ways (dense independent samples)
+    dense = np.vstack([leg.sample(0.25)[:, :2] for leg in tour.legs])
+    assert _polyline_dist(dense, xy).max() <= tol + 1e-6
+    assert w.max_deviation_m <= tol + 1e-12
+
+
+def test_every_target_in_order_exactly():
+    tour = _tour(*ZIGZAG, rho=80.0)
+    w = sample_tour(tour)
+    assert list(w.target_index[w.is_target]) == list(range(5))
+    np.testing.assert_array_equal(w.xy[w.is_target], np.asarray(ZIGZAG[0], dtype=float))
+    assert w.s[0] == 0 and np.all(np.diff(w.s) > 0)
+    assert w.s[-1] == pytest.approx(sum(leg.length for leg in tour.legs))
+
+
+def test_hints_sign_and_centre():
+    tour = _tour(*ZIGZAG, rho=80.0)
+    w = sample_tour(tour, tolerance_m=0.5)
+    xy = w.xy
+    for i in range(1, len(w)):
+        r = w.turn_radius[i]
+        if r == 0:
+            assert math.isnan(w.centre_x[i])
+            continue
+        c = np.array([w.centre_x[i], w.centre_y[i]])
+        assert abs(r) == 80.0
+        assert np.hypot(*(xy[i] - c)) == pytest.approx(80.0, abs=1e-6)
+        # turning from the previous waypoint round c: cross(prev - c, cur - c) < 0 is clockwise
+        a, b = xy[i - 1] - c, xy[i] - c
+        cross = a[0] * b[1] - a[1] * b[0]
+        assert (r > 0) == (cross < 0)
+        # the heading is the tangent: perpendicular to the radius, in the turning direction
+        t = np.array([math.cos(w.heading[i]), math.sin(w.heading[i])])
+        assert abs(t @ b) < 1e-6 * 80
+        assert (b[0] * t[1] - b[1] * t[0] < 0) == (r > 0)
+
+
+def test_closed_tour_ends_on_first_target():
+    tour = _tour(*ZIGZAG, rho=50.0, closed=True)
+    w = sample_tour(tour)
+    assert list(w.target_index[w.is_target]) == [0, 1, 2, 3, 4, 0]
+    np.testing.assert_array_equal(w.xy[-1], w.xy[0])
+
+
+def test_max_items_coarsens_then_targets_only_then_fails():
+    tour = _tour(*ZIGZAG, rho=80.0)
+    full = sample_tour(tour)
+    w = sample_tour(tour, max_items=len(full) - 5)
+    assert len(w) <= len(full) - 5 and w.warnings
+    assert list(w.target_index[w.is_target]) == list(range(5))
+    assert w.max_deviation_m > full.max_deviation_m
+    # the stated deviation holds
+    dense = np.vstack([leg.sample(0.25)[:, :2] for leg in tour.legs])
+    assert _polyline_dist(dense, w.xy).max() <= w.max_deviation_m + 1e-6
+    only = sample_tour(tour, max_items=5)
+    assert len(only) == 5 and bool(np.all(only.is_target))
+    assert _polyline_dist(dense, only.xy).max() <= only.max_deviation_m + 1e-6
+    with pytest.raises(MissionTooLargeError, match="at least 5 waypoints"):
+        sample_tour(tour, max_items=4)
+
+
+@pytest.mark.parametrize("tol", [0.0, -1.0, float("nan"), float("inf"), "x"])
+def test_bad_tolerance(tol):
+    with pytest.raises(InputError, match="tolerance"):
+        sample_tour(_tour(*ZIGZAG, rho=80.0), tolerance_m=tol)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.lists(st.tuples(st.floats(-600, 600), st.floats(-600, 600), st.floats(-math.pi, math.pi)),
+                min_size=2, max_size=5),
+       st.floats(10, 150), st.floats(0.05, 5.0))
+def test_property_sagitta_and_targets(poses, rho, tol):
+    pts = np.array([p[:2] for p in poses])
+    if np.min(np.hypot(*np.diff(pts, axis=0).T)) < 1.0:
+        return
+    tour = _tour(pts, [p[2] for p in poses], rho)
+    w = sample_tour(tour, tolerance_m=tol)
+    assert list(w.target_index[w.is_target]) == list(range(len(pts)))
+    dense = np.vstack([leg.sample(max(tol, 0.5))[:, :2] for leg in tour.legs])
+    assert _polyline_dist(dense, w.xy).max() <= tol * 1.0001 + 1e-6

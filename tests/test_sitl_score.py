@@ -1,0 +1,271 @@
+"""`sitl score` on real recorded ArduPlane SITL flights, against the figures their
+READMEs state (written when the flights were recorded, not by this code), plus
+the geometry checked against brute force."""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+import re
+
+import numpy as np
+import pytest
+from pyproj import Geod
+
+from conftest import FIXTURES
+from uavmission.cli import main
+from uavmission.errors import InputError
+from uavmission.sitl.flightlog import read_flight_log
+from uavmission.sitl.inputs import load_planned_path, load_targets
+from uavmission.sitl.score import fit_circle, match_in_order, score_log
+
+SITL = FIXTURES / "sitl"
+FLIGHTS = SITL / "flights"
+GEOD = Geod(ellps="WGS84")
+
+# ../shared/data/sitl/flights/README.md, the table, column for column:
+# miss mean, miss max, flown, planned, max deviation, T1->T10 seconds
+TABLE = {
+    "naive": (9.8, 15.4, 3562, 3465, 74.8, 152.7),
+    "dubins_r080_acc0": (25.2, 41.8, 4349, 3745, 42.7, 186.9),
+    "dubins_r080_acc80": (2.6, 4.2, 3780, 3745, 17.6, 162.4),
+    "dubins_r023_acc40": (2.9, 5.6, 3685, 3527, 54.5, 158.2),
+}
+RATIO = {"dubins_r080_acc0": 1.161, "dubins_r080_acc80": 1.010, "dubins_r023_acc40": 1.045}
+
+
+@pytest.fixture(scope="module")
+def auto():
+    log = read_flight_log(SITL / "auto_flight.tlog")
+    return log, score_log(log)
+
+
+@pytest.fixture(scope="module")
+def flights():
+    out = {}
+    for name in TABLE:
+        log = read_flight_log(FLIGHTS / f"{name}.tlog")
+        t = load_targets(FLIGHTS / f"{name}.mission.json")
+        plan = load_planned_path(FLIGHTS / f"{name}.mission.json")
+        out[name] = (log, score_log(log, t.lat_deg, t.lon_deg, t.names, plan=plan))
+    return out
+
+
+# ----------------------------------------------------------------------------- the flights table
+@pytest.mark.parametrize("name", list(TABLE))
+def test_flights_table_reproduced_to_half_a_metre(flights, name):
+    miss_mean, miss_max, flown, planned, dev, secs = TABLE[name]
+    sc = flights[name][1]
+    assert [t.name for t in sc.targets] == [f"T{i}" for i in range(1, 11)]
+    assert sc.miss_mean_m == pytest.approx(miss_mean, abs=0.5)
+    assert sc.miss_max_m == pytest.approx(miss_max, abs=0.5)
+    assert sc.flown_m == pytest.approx(flown, abs=0.5 + 0.5)   # table gives whole metres
+    assert sc.planned_m == pytest.approx(planned, abs=0.5 + 0.5)
+    assert sc.deviation_max_m == pytest.approx(dev, abs=0.5)
+    assert sc.duration_s == pytest.approx(secs, abs=0.1)
+    if name in RATIO:
+        assert sc.length_ratio == pytest.approx(RATIO[name], abs=0.0015)
+    assert sum(leg.flown_m for leg in sc.legs) == pytest.approx(sc.flown_m, abs=1e-6)
+    assert sum(leg.time_s for leg in sc.legs) == pytest.approx(sc.duration_s, abs=1e-6)
+
+
+def test_naive_planned_is_straight_legs_without_plan(flights):
+    """The naive row is measured 'from the straight legs': with no --plan the score uses them."""
+    log, _ = flights["naive"]
+    t = load_targets(FLIGHTS / "targets.csv") if _targets_csv_readable() else load_targets(
+        FLIGHTS / "naive.mission.json")
+    sc = score_log(log, t.lat_deg, t.lon_deg, t.names)
+    assert sc.planned_source.startswith("straight legs")
+    # the legs' length straight from pyproj.Geod (independent of our frame)
+    geo = sum(GEOD.inv(t.lon_deg[i], t.lat_deg[i], t.lon_deg[i + 1], t.lat_deg[i + 1])[2] for i in range(9))
+    assert sc.planned_m == pytest.approx(geo, abs=0.05)
+    assert sc.planned_m == pytest.approx(3465, abs=1.0)
+    assert sc.deviation_max_m == pytest.approx(74.8, abs=0.5)
+
+
+def _targets_csv_readable() -> bool:
+    try:
+        load_targets(FLIGHTS / "targets.csv")
+    except (NotImplementedError, ImportError):
+        return False
+    return True
+
+
+def test_dubins_acc80_flies_the_plan_better_than_acc0(flights):
+    """The README's finding, from our numbers: param2 = rho follows the plan, param2 = 0 runs wide."""
+    acc0, acc80 = flights["dubins_r080_acc0"][1], flights["dubins_r080_acc80"][1]
+    assert acc80.miss_max_m < 5 < acc0.miss_max_m
+    assert acc80.length_ratio < 1.02 < 1.12 < acc0.length_ratio
+
+
+# ----------------------------------------------------------------------------- auto_flight.tlog
+def test_auto_flight_log_contents(auto):
+    log, _ = auto
+    # ../shared/data/sitl/README.md: 7526 GLOBAL_POSITION_INT, 6 MISSION_ITEM_REACHED
+    assert len(log) == 7526
+    assert len(log.item_reached) == 6
+    assert [it.command for it in log.mission] == [16, 22, 16, 16, 16, 16, 16, 17]
+    assert log.mission[0].z == pytest.approx(488.1, abs=0.05)     # Plane's own home as item 0
+    assert log.home[:2] == pytest.approx((47.397742, 8.545594), abs=1e-6)
+
+
+def test_auto_flight_closest_approach_interpolated_not_nearest_sample(auto):
+    log, sc = auto
+    by = {t.name: t for t in sc.targets}
+    # the README's 1.9 m / 1.8 m are the nearest position *samples* (5 Hz, ~4.6 m apart) ...
+    assert by["WP3"].nearest_sample_m == pytest.approx(1.9, abs=0.05)
+    assert by["WP4"].nearest_sample_m == pytest.approx(1.8, abs=0.05)
+    # ... the track between the samples passes closer; check against an independent
+    # brute force: geodesic distances (pyproj.Geod) to a dense linear resampling of the samples
+    for name in ("WP2", "WP3", "WP4", "WP5", "WP6"):
+        t = by[name]
+        assert t.miss_m <= t.nearest_sample_m + 1e-9
+        i = int(np.argmin(np.abs(log.t_s - t.t_s)))
+        lo, hi = max(i - 30, 0), min(i + 30, len(log) - 1)
+        u = np.linspace(0, 1, 400)[:-1]
+        lat = (log.lat_deg[lo:hi, None] + u * (log.lat_deg[lo + 1:hi + 1, None] - log.lat_deg[lo:hi, None])).ravel()
+        lon = (log.lon_deg[lo:hi, None] + u * (log.lon_deg[lo + 1:hi + 1, None] - log.lon_deg[lo:hi, None])).ravel()
+        d = GEOD.inv(np.full(lat.shape, t.lon_deg), np.full(lat.shape, t.lat_deg), lon, lat)[2]
+        assert t.miss_m == pytest.approx(d.min(), abs=0.03), name
+    assert by["WP3"].miss_m < 0.5 and by["WP4"].miss_m < 0.5   # flew over them
+    # the default waypoints (param2 = 0) were cut by ~15 m
+    assert 13 < by["WP2"].miss_m < 17 and 13 < by["WP5"].miss_m < 17
+
+
+def test_auto_flight_turn_early_distances(auto):
+    log, sc = auto
+    sw = {w.seq: w for w in sc.waypoints}
+    assert sorted(sw) == [2, 3, 4, 5, 6]
+    assert all(w.event == "MISSION_ITEM_REACHED" for w in sw.values())
+    # README: default waypoint switched about 53 m before it, param2 = 10 12 m before,
+    # param3 = 100 (pass-by) 100 m beyond -- as the last position sample before the event shows
+    assert sw[2].last_sample_dist_m == pytest.approx(53, abs=1.0)
+    assert sw[3].last_sample_dist_m == pytest.approx(12, abs=0.5)
+    assert sw[4].last_sample_dist_m == pytest.approx(-100, abs=0.5)
+    assert (sw[3].acceptance_m, sw[4].pass_by_m) == (10, 100)
+    # interpolated at the event itself it agrees with what ArduPlane said at that moment
+    # ("Reached waypoint #n dist Xm", whole metres, truncated)
+    for seq in (2, 3, 5):
+        assert sw[seq].autopilot_reported_m is not None
+        assert 0 <= sw[seq].switch_dist_m - sw[seq].autopilot_reported_m < 1.0
+    # early by about WP_RADIUS (50 m) at the default waypoints, ~90 degree turns
+    for seq in (2, 5):
+        assert 45 < sw[seq].switch_dist_m < 56 and 85 < sw[seq].turn_deg < 100
+    assert sw[4].switch_dist_m < -95 and sw[6].switch_dist_m < -45   # pass-by 100 m / 50 m
+    assert sw[3].closest_m < 0.5 and sw[4].closest_m < 0.5
+
+
+def test_auto_flight_loiter_radius(auto):
+    _, sc = auto
+    assert len(sc.loiters) == 1
+    lo = sc.loiters[0]
+    assert lo.seq == 7 and lo.command == "MAV_CMD_NAV_LOITER_UNLIM"
+    assert lo.commanded_radius_m == 120 and lo.commanded_direction == "CCW"
+    # README: counter-clockwise at a steady 134.7 +- 0.3 m radius at 23.2 m/s
+    assert lo.direction == "CCW"
+    assert lo.radius_m == pytest.approx(134.7, abs=0.3)
+    assert lo.radius_std_m <= 0.3
+    assert lo.ground_speed_mps == pytest.approx(23.2, abs=0.1)
+    assert lo.centre_offset_m < 1.0 and lo.revolutions > 30
+
+
+# ----------------------------------------------------------------------------- geometry vs brute force
+def test_fit_circle_recovers_known_circle():
+    rng = np.random.default_rng(7)
+    a = rng.uniform(0, 1.5 * np.pi, 400)  # an arc, not the full circle: Kasa alone is biased here
+    r = 134.7 + rng.normal(0, 0.5, a.size)
+    cx, cy, rr = fit_circle(250 + r * np.cos(a), -40 + r * np.sin(a))
+    assert (cx, cy, rr) == pytest.approx((250, -40, 134.7), abs=0.15)
+
+
+def _brute_seg_dist(p, a, b, k=2001):
+    u = np.linspace(0, 1, k)
+    q = a + u[:, None] * (b - a)
+    return np.hypot(*(q - p).T).min()
+
+
+def test_match_in_order_against_brute_force():
+    rng = np.random.default_rng(11)
+    for trial in range(25):
+        poly = np.cumsum(rng.normal(0, 30, (7, 2)), axis=0)
+        pts = rng.normal(0, 40, (3, 2)) + poly.mean(axis=0)
+        m = match_in_order(pts, poly)
+        dist = np.array([[_brute_seg_dist(p, poly[j], poly[j + 1]) for j in range(len(poly) - 1)] for p in pts])
+        best = min(sum(dist[i, js[i]] for i in range(3))
+                   for js in itertools.product(range(len(poly) - 1), repeat=3) if list(js) == sorted(js))
+        # sampled segments can only over-estimate a distance (by < 0.01 m at this density)
+        assert best - 0.01 <= m.distance_m.sum() <= best + 1e-9
+        assert np.all(np.diff(m.segment) >= 0)
+        for i in range(3):
+            assert dist[i, m.segment[i]] - 0.01 <= m.distance_m[i] <= dist[i, m.segment[i]] + 1e-9
+
+
+def test_ordering_keeps_a_revisited_point_in_sequence():
+    """A track that starts on top of the last target (home) must not match it there."""
+    track = np.array([[0, 0], [0, 100], [100, 100], [100, 0], [1, 1]], dtype=float)
+    pts = np.array([[0, 100], [100, 100], [100, 0], [0, 0]], dtype=float)
+    m = match_in_order(pts, track)
+    assert list(m.segment) == [0, 1, 2, 3]
+    assert m.distance_m[-1] == pytest.approx(math.sqrt(2), abs=1e-9)
+
+
+# ----------------------------------------------------------------------------- the command
+def test_cli_score_json_and_plot(tmp_path, capsys):
+    plot = tmp_path / "acc80.png"
+    rc = main(["sitl", "score", str(FLIGHTS / "dubins_r080_acc80.tlog"),
+               "--targets", str(FLIGHTS / "dubins_r080_acc80.mission.json"),
+               "--plan", str(FLIGHTS / "dubins_r080_acc80.mission.json"), "--json", "--plot", str(plot)])
+    assert rc == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert len(doc["targets"]) == 10
+    assert doc["miss_max_m"] == pytest.approx(4.2, abs=0.5)
+    assert doc["deviation_max_m"] == pytest.approx(17.6, abs=0.5)
+    assert {"name", "miss_m", "t_s", "nearest_sample_m"} <= set(doc["targets"][0])
+    assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_cli_score_text_report_on_auto_flight(capsys):
+    rc = main(["sitl", "score", str(SITL / "auto_flight.tlog")])
+    out = capsys.readouterr().out
+    assert rc == 0
+    assert re.search(r"loiter item 7 \(LOITER_UNLIM\): flew CCW r = 134\.\d", out)
+    assert "waypoint switches" in out
+
+
+@pytest.mark.parametrize("bad", ["missing", "empty", "noise", "text"])
+def test_cli_score_bad_log_is_one_line_exit_2(tmp_path, capsys, bad):
+    p = tmp_path / "bad.tlog"
+    if bad == "empty":
+        p.write_bytes(b"")
+    elif bad == "noise":
+        p.write_bytes(np.random.default_rng(3).bytes(5000))
+    elif bad == "text":
+        p.write_text("QGC WPL 110\n")
+    rc = main(["sitl", "score", str(p)])
+    err = capsys.readouterr().err
+    assert rc == 2
+    assert err.count("\n") == 1 and str(p) in err and "Traceback" not in err
+
+
+def test_cli_score_bad_targets_and_plan(tmp_path, capsys):
+    bad = tmp_path / "plan.json"
+    bad.write_text('{"type": "FeatureCollection", "features": []}')
+    rc = main(["sitl", "score", str(SITL / "auto_flight.tlog"), "--plan", str(bad)])
+    err = capsys.readouterr().err
+    assert rc == 2 and "LineString" in err and err.count("\n") == 1
+    broken = tmp_path / "t.json"
+    broken.write_text('{"items": [], "plan": {}}')
+    rc = main(["sitl", "score", str(SITL / "auto_flight.tlog"), "--targets", str(broken)])
+    err = capsys.readouterr().err
+    assert rc == 2 and str(broken) in err and err.count("\n") == 1
+
+
+def test_flight_log_without_positions_is_refused(tmp_path):
+    from uavmission.mavlink import mavlink
+    mav = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
+    hb = mav.heartbeat_encode(mavlink.MAV_TYPE_FIXED_WING, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, 0, 0, 3).pack(mav)
+    p = tmp_path / "hb.tlog"
+    p.write_bytes((1_700_000_000_000_000).to_bytes(8, "big") + bytes(hb))
+    with pytest.raises(InputError, match="no GLOBAL_POSITION_INT"):
+        read_flight_log(p)

@@ -1,0 +1,137 @@
+"""Map output: the planned path, the waypoints and the targets as GeoJSON or KML.
+
+Both writers take the same values:
+
+* ``path_lat_lon``: (m, 2) array of the sampled planned path, latitude/longitude degrees;
+* ``waypoints``: a list of ``(lat, lon, props)`` where ``props`` is a role string
+  ("waypoint", "target", "takeoff"...) or a dict of properties (its ``role`` key, if any,
+  names the role; every key becomes a property / KML ExtendedData field);
+* ``targets``: the :class:`~uavmission.targets.Targets`.
+
+GeoJSON (RFC 7946) positions are ``[lon, lat]`` (plus ``alt`` where known); KML 2.2
+coordinates are ``lon,lat,alt``. Coordinates are written with 8 decimals (~1 mm).
+Non-finite coordinates raise ``InputError`` (neither format can hold them).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import xml.etree.ElementTree as ET
+
+import numpy as np
+
+from ..errors import InputError
+from ..targets import Targets
+
+KML_NS = "http://www.opengis.net/kml/2.2"
+
+
+def _props(p) -> dict:
+    if isinstance(p, dict):
+        d = {str(k): _plain(v) for k, v in p.items()}
+        d.setdefault("role", "waypoint")
+        return d
+    return {"role": str(p) if p is not None else "waypoint"}
+
+
+def _plain(v):
+    """A JSON-safe property value (numpy scalars to Python, NaN/inf to None)."""
+    if isinstance(v, np.generic):
+        v = v.item()
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    if isinstance(v, (list, tuple, np.ndarray)):
+        return [_plain(x) for x in v]
+    if v is None or isinstance(v, (bool, int, float, str)):
+        return v
+    return str(v)
+
+
+def _ll(lat, lon, what: str) -> tuple[float, float]:
+    lat, lon = float(lat), float(lon)
+    if not (math.isfinite(lat) and math.isfinite(lon)):
+        raise InputError(f"{what}: latitude/longitude {lat}, {lon} is not finite")
+    return round(lat, 8), round(lon, 8)
+
+
+def _features(path_lat_lon, waypoints, targets: Targets):
+    path = np.asarray(path_lat_lon, dtype=float).reshape(-1, 2) if len(path_lat_lon) else np.zeros((0, 2))
+    line = [_ll(a, b, f"path point {i}") for i, (a, b) in enumerate(path)]
+    wps = []
+    for i, wp in enumerate(waypoints):
+        lat, lon = wp[0], wp[1]
+        props = _props(wp[2] if len(wp) > 2 else None)
+        props.setdefault("index", i)
+        wps.append((_ll(lat, lon, f"waypoint {i}"), props))
+    tgs = []
+    for i in range(len(targets)):
+        props = {"role": "target", "index": i, "name": targets.names[i],
+                 "location": targets.locations[i]}
+        alt = float(targets.alt_m[i])
+        if math.isfinite(alt):
+            props["alt_m"] = alt
+        tgs.append((_ll(targets.lat_deg[i], targets.lon_deg[i], f"target {i + 1}"), props))
+    return line, wps, tgs
+
+
+def write_geojson(path_lat_lon, waypoints, targets: Targets, *, properties: dict | None = None) -> str:
+    """A GeoJSON FeatureCollection: the path LineString, then waypoint and target Points."""
+    line, wps, tgs = _features(path_lat_lon, waypoints, targets)
+    feats = []
+    if len(line) >= 2:
+        feats.append({"type": "Feature", "properties": {"role": "path", **{k: _plain(v) for k, v in
+                                                                          (properties or {}).items()}},
+                      "geometry": {"type": "LineString", "coordinates": [[lon, lat] for lat, lon in line]}})
+    for (lat, lon), props in wps + tgs:
+        pos = [lon, lat]
+        if props.get("role") == "target" and "alt_m" in props:
+            pos.append(props["alt_m"])
+        feats.append({"type": "Feature", "properties": props, "geometry": {"type": "Point", "coordinates": pos}})
+    return json.dumps({"type": "FeatureCollection", "features": feats}, indent=1, allow_nan=False) + "\n"
+
+
+def write_kml(path_lat_lon, waypoints, targets: Targets, *, name: str = "uavmission",
+              properties: dict | None = None) -> str:
+    """A KML 2.2 document: the path, a Waypoints folder and a Targets folder of Placemarks."""
+    line, wps, tgs = _features(path_lat_lon, waypoints, targets)
+    ET.register_namespace("", KML_NS)
+    q = lambda tag: f"{{{KML_NS}}}{tag}"  # noqa: E731
+    kml = ET.Element(q("kml"))
+    doc = ET.SubElement(kml, q("Document"))
+    ET.SubElement(doc, q("name")).text = name
+    for sid, colour, width in (("path", "ff0000ff", "3"), ("waypoint", "ffff0000", "1"), ("target", "ff00ff00", "1")):
+        st = ET.SubElement(doc, q("Style"), id=sid)
+        ls = ET.SubElement(st, q("LineStyle"))
+        ET.SubElement(ls, q("color")).text = colour
+        ET.SubElement(ls, q("width")).text = width
+        ics = ET.SubElement(st, q("IconStyle"))
+        ET.SubElement(ics, q("color")).text = colour
+
+    def data(parent, props: dict) -> None:
+        ext = ET.SubElement(parent, q("ExtendedData"))
+        for k, v in props.items():
+            d = ET.SubElement(ext, q("Data"), name=str(k))
+            ET.SubElement(d, q("value")).text = json.dumps(v) if isinstance(v, (list, dict)) else str(v)
+
+    if len(line) >= 2:
+        pm = ET.SubElement(doc, q("Placemark"))
+        ET.SubElement(pm, q("name")).text = "planned path"
+        ET.SubElement(pm, q("styleUrl")).text = "#path"
+        data(pm, {"role": "path", **{k: _plain(v) for k, v in (properties or {}).items()}})
+        ls = ET.SubElement(pm, q("LineString"))
+        ET.SubElement(ls, q("tessellate")).text = "1"
+        ET.SubElement(ls, q("coordinates")).text = " ".join(f"{lon:.8f},{lat:.8f}" for lat, lon in line)
+    for folder_name, entries, style in (("Waypoints", wps, "waypoint"), ("Targets", tgs, "target")):
+        folder = ET.SubElement(doc, q("Folder"))
+        ET.SubElement(folder, q("name")).text = folder_name
+        for (lat, lon), props in entries:
+            pm = ET.SubElement(folder, q("Placemark"))
+            label = props.get("name") if style == "target" else f"WP{props.get('index')}"
+            ET.SubElement(pm, q("name")).text = str(label)
+            ET.SubElement(pm, q("styleUrl")).text = f"#{style}"
+            data(pm, props)
+            pt = ET.SubElement(pm, q("Point"))
+            ET.SubElement(pt, q("coordinates")).text = f"{lon:.8f},{lat:.8f}"
+    ET.indent(kml)
+    return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(kml, encoding="unicode") + "\n"

@@ -1,0 +1,245 @@
+"""Telemetry logs (``.tlog``): write, read, and recover mission transfers.
+
+Format (as QGroundControl, MAVProxy and Mission Planner write it): each record is
+an 8-byte big-endian unsigned UNIX time in microseconds followed by one raw
+MAVLink frame (v1 or v2, signature included when signed).
+
+* :class:`TlogWriter` records frames; :func:`attach_tlog` hooks it to a pymavlink
+  connection so that both directions are logged (pymavlink's own
+  ``setup_logfile`` writes nothing for UDP links, so this uses the send callback
+  for outgoing frames and a message hook for incoming ones).
+* :func:`read_tlog` iterates ``(t_us, message)`` pairs.
+* :func:`mission_transfers` recovers the mission micro-service exchanges
+  (uploads and downloads, any mission type) from a log: who sent the items to
+  whom, the items in ``seq`` order, and the final MISSION_ACK result.
+"""
+
+from __future__ import annotations
+
+import os
+import struct
+import tempfile
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Iterator
+
+from ..errors import InputError
+from ..mavlink import mavlink, mavutil
+from ..mission import MissionItem
+
+_STAMP = struct.Struct(">Q")
+
+__all__ = ["TlogWriter", "attach_tlog", "read_tlog", "MissionTransfer", "mission_transfers",
+           "last_complete_mission"]
+
+
+class TlogWriter:
+    """Append ``(t_us, frame)`` records to a log file, atomically published on close.
+
+    The records go to a temporary sibling of ``path``; :meth:`close` renames it
+    into place, so a reader never sees a half-written log (an aborted run still
+    publishes what was recorded -- that is the point of a log). Thread-safe.
+    """
+
+    def __init__(self, path: str | os.PathLike):
+        self.path = Path(path)
+        folder = self.path.parent if str(self.path.parent) else Path(".")
+        if not folder.is_dir():
+            raise InputError(f"{self.path}: output folder {folder} does not exist")
+        fd, self._tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".tmp", dir=folder)
+        self._fh = os.fdopen(fd, "wb")
+        self._lock = threading.Lock()
+        self.records = 0
+
+    def write(self, frame: bytes, t_us: int | None = None) -> None:
+        """One record: ``t_us`` (default: now) and the raw frame bytes."""
+        if t_us is None:
+            t_us = int(time.time() * 1e6)
+        with self._lock:
+            if self._fh is None:
+                return
+            self._fh.write(_STAMP.pack(int(t_us)) + bytes(frame))
+            self.records += 1
+
+    def close(self) -> None:
+        with self._lock:
+            if self._fh is None:
+                return
+            self._fh.flush()
+            os.fsync(self._fh.fileno())
+            self._fh.close()
+            self._fh = None
+            os.replace(self._tmp, self.path)
+
+    def __enter__(self) -> "TlogWriter":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def attach_tlog(conn, writer: TlogWriter) -> None:
+    """Record every frame ``conn`` (a pymavlink mavfile) sends and receives."""
+
+    def on_send(msg, *_a, **_k):
+        buf = msg.get_msgbuf()
+        if buf:
+            writer.write(bytes(buf))
+
+    def on_receive(_mav, msg):
+        if msg.get_type() == "BAD_DATA":
+            return
+        buf = msg.get_msgbuf()
+        if buf:
+            writer.write(bytes(buf))
+
+    conn.mav.set_send_callback(on_send)
+    conn.message_hooks.append(on_receive)
+
+
+def read_tlog(path: str | os.PathLike) -> Iterator[tuple[int, object]]:
+    """Yield ``(t_us, message)`` for every decodable frame of a tlog, in file order."""
+    p = Path(path)
+    if not p.is_file():
+        raise InputError(f"{p}: no such tlog file")
+    conn = mavutil.mavlink_connection(str(p), dialect="ardupilotmega", notimestamps=False)
+    try:
+        while True:
+            msg = conn.recv_match()
+            if msg is None:
+                break
+            if msg.get_type() == "BAD_DATA":
+                continue
+            yield int(round(msg._timestamp * 1e6)), msg
+    finally:
+        conn.close()
+
+
+@dataclass(frozen=True)
+class MissionTransfer:
+    """One mission micro-service transfer recovered from a log.
+
+    ``sender`` sent MISSION_COUNT and the items, ``receiver`` requested them and
+    acknowledged. ``direction`` is "upload" when the receiver is the vehicle
+    (an autopilot heartbeat came from it, or it is not the side that sent
+    GCS heartbeats), else "download". ``items`` holds the last copy of each
+    ``seq`` seen, in order; ``complete`` means all ``count`` items were seen and
+    the receiver acknowledged with MAV_MISSION_ACCEPTED.
+    """
+
+    direction: str
+    mission_type: int
+    sender: tuple[int, int]
+    receiver: tuple[int, int]
+    count: int
+    items: tuple[MissionItem, ...]
+    result: int | None
+    t_start_us: int
+    t_end_us: int
+
+    @property
+    def vehicle(self) -> tuple[int, int]:
+        return self.receiver if self.direction == "upload" else self.sender
+
+    @property
+    def all_items_seen(self) -> bool:
+        return len(self.items) == self.count and all(it.seq == i for i, it in enumerate(self.items))
+
+    @property
+    def complete(self) -> bool:
+        return self.all_items_seen and self.result == mavlink.MAV_MISSION_ACCEPTED
+
+    @property
+    def result_name(self) -> str:
+        if self.result is None:
+            return "no MISSION_ACK"
+        entry = mavlink.enums["MAV_MISSION_RESULT"].get(self.result)
+        return entry.name if entry is not None else f"MAV_MISSION_RESULT {self.result}"
+
+
+class _Open:
+    def __init__(self, sender, receiver, mission_type, count, t_us):
+        self.sender, self.receiver, self.mission_type = sender, receiver, mission_type
+        self.count, self.t_start, self.t_end = count, t_us, t_us
+        self.items: dict[int, MissionItem] = {}
+
+
+def mission_transfers(path: str | os.PathLike) -> list[MissionTransfer]:
+    """All mission transfers in a tlog, in the order they started.
+
+    A transfer starts at a MISSION_COUNT and takes the MISSION_ITEM_INT /
+    MISSION_ITEM messages the same sender addresses to the same receiver with
+    the same mission type; it ends at the receiver's MISSION_ACK (any result),
+    at a new MISSION_COUNT between the same pair, or at the end of the log.
+    Logs that hold only one direction (no requests) still yield the items.
+    """
+    vehicles: set[tuple[int, int]] = set()
+    gcs: set[tuple[int, int]] = set()
+    open_: dict[tuple, _Open] = {}
+    done: list[tuple[_Open, int | None]] = []
+
+    def addr(msg):
+        return (msg.get_srcSystem(), msg.get_srcComponent())
+
+    def key_for(sender_sys, receiver_sys, mtype):
+        return (sender_sys, receiver_sys, mtype)
+
+    for t_us, msg in read_tlog(path):
+        mtype_name = msg.get_type()
+        if mtype_name == "HEARTBEAT":
+            if msg.type == mavlink.MAV_TYPE_GCS or msg.autopilot == mavlink.MAV_AUTOPILOT_INVALID:
+                gcs.add(addr(msg))
+            else:
+                vehicles.add(addr(msg))
+            continue
+        if mtype_name not in ("MISSION_COUNT", "MISSION_ITEM_INT", "MISSION_ITEM", "MISSION_ACK"):
+            continue
+        src = addr(msg)
+        mission_type = getattr(msg, "mission_type", mavlink.MAV_MISSION_TYPE_MISSION)
+        if mtype_name == "MISSION_COUNT":
+            k = key_for(src[0], msg.target_system, mission_type)
+            if k in open_:
+                done.append((open_.pop(k), None))
+            open_[k] = _Open(src, (msg.target_system, msg.target_component), mission_type, int(msg.count), t_us)
+        elif mtype_name in ("MISSION_ITEM_INT", "MISSION_ITEM"):
+            k = key_for(src[0], msg.target_system, mission_type)
+            tr = open_.get(k)
+            if tr is None or not 0 <= msg.seq < tr.count:
+                continue
+            tr.items[int(msg.seq)] = MissionItem.from_message(msg)
+            tr.t_end = t_us
+        else:  # MISSION_ACK from the receiver back to the sender
+            k = key_for(msg.target_system, src[0], mission_type)
+            tr = open_.pop(k, None)
+            if tr is None:
+                continue
+            tr.t_end = t_us
+            tr.receiver = (src[0], src[1])
+            done.append((tr, int(msg.type)))
+    done.extend((tr, None) for tr in open_.values())
+    done.sort(key=lambda d: d[0].t_start)
+
+    out = []
+    for tr, result in done:
+        if tr.receiver in vehicles or (tr.receiver[0], 1) in vehicles or tr.sender in gcs:
+            direction = "upload"
+        elif tr.sender in vehicles or tr.receiver in gcs:
+            direction = "download"
+        else:  # no heartbeats: by MAVLink habit a GCS uses system id 255 (or > 200)
+            direction = "upload" if tr.sender[0] >= 200 else "download"
+        items = tuple(tr.items[s] for s in sorted(tr.items))
+        out.append(MissionTransfer(direction=direction, mission_type=tr.mission_type, sender=tr.sender,
+                                   receiver=tr.receiver, count=tr.count, items=items, result=result,
+                                   t_start_us=tr.t_start, t_end_us=tr.t_end))
+    return out
+
+
+def last_complete_mission(path: str | os.PathLike, mission_type: int = mavlink.MAV_MISSION_TYPE_MISSION
+                          ) -> MissionTransfer:
+    """The last complete (all items, ACCEPTED) transfer of ``mission_type`` in a log."""
+    complete = [t for t in mission_transfers(path) if t.mission_type == mission_type and t.complete]
+    if not complete:
+        raise InputError(f"{path}: no complete mission transfer (all items and MISSION_ACK ACCEPTED) in the log")
+    return complete[-1]

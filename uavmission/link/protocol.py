@@ -1,0 +1,510 @@
+"""The MAVLink mission micro-service, ground-station side: upload, download, clear.
+
+Upload (https://mavlink.io/en/services/mission.html): we send MISSION_COUNT;
+the vehicle asks for each item with MISSION_REQUEST_INT (or the legacy
+MISSION_REQUEST, as ArduPlane does) and we answer with MISSION_ITEM_INT; it
+ends with the vehicle's MISSION_ACK. Requests may come in any order and
+repeatedly; we answer each one from the list being sent.
+
+What the client does so that a lossy link costs little and never lies:
+
+* Every request is answered with ``copies`` copies of the requested item and
+  the next ``lookahead`` items (a vehicle takes an item only when it is the one
+  it expects and drops the others -- MAVSDK silently, ArduPilot with a
+  MISSION_ACK INVALID_SEQUENCE that we ignore), so a lost item or a lost
+  request rarely costs the vehicle's own re-request delay (~0.5-0.8 s).
+* MISSION_COUNT is resent every ``item_timeout_s`` until the first request, and
+  the last answer is resent every ``item_timeout_s`` while the vehicle is
+  silent; ``retries`` silent intervals in a row (and at least ``timeout_s``)
+  end the attempt.
+* An attempt that ends without an ACK is settled by downloading: if the
+  vehicle holds exactly our items (within the autopilot's documented
+  rewriting) the upload succeeded (the final ACK was lost); otherwise the
+  transfer is restarted, up to ``attempts`` times, then it fails with a clear
+  error. Success is never reported for a partial mission.
+* NO_SPACE before the first request (ArduPlane right after boot: "Only 0 items
+  are supported") is retried every second for ``ready_timeout_s``.
+* Any other MAV_MISSION_RESULT is a :class:`MissionResultError` naming it.
+* Ctrl-C sends MISSION_ACK OPERATION_CANCELLED before the interrupt goes on.
+
+Download: MISSION_REQUEST_LIST -> MISSION_COUNT -> MISSION_REQUEST_INT for the
+lowest missing item (``copies`` copies; resent every ``item_timeout_s``) ->
+MISSION_ITEM_INT (or MISSION_ITEM) -> our MISSION_ACK ACCEPTED.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field, replace
+from typing import Callable, Sequence
+
+from ..errors import LinkError, VerifyError
+from ..mavlink import mavlink
+from ..mission import FENCE, MISSION, RALLY, Mission, MissionItem
+
+MISSION_TYPE_NAMES = {MISSION: "mission", FENCE: "fence", RALLY: "rally"}
+ALL_TYPES = mavlink.MAV_MISSION_TYPE_ALL
+
+#: what each MAV_MISSION_RESULT means to a user (names come from pymavlink)
+RESULT_HINTS = {
+    mavlink.MAV_MISSION_ACCEPTED: "accepted",
+    mavlink.MAV_MISSION_ERROR: "the vehicle refused the mission (unspecified error)",
+    mavlink.MAV_MISSION_UNSUPPORTED_FRAME: "an item uses a coordinate frame the vehicle does not support",
+    mavlink.MAV_MISSION_UNSUPPORTED: "an item's command is not supported by the vehicle",
+    mavlink.MAV_MISSION_NO_SPACE: "the vehicle has no space for this many items",
+    mavlink.MAV_MISSION_INVALID: "an item's parameters are invalid",
+    mavlink.MAV_MISSION_INVALID_PARAM1: "an item's param1 is invalid",
+    mavlink.MAV_MISSION_INVALID_PARAM2: "an item's param2 is invalid",
+    mavlink.MAV_MISSION_INVALID_PARAM3: "an item's param3 is invalid",
+    mavlink.MAV_MISSION_INVALID_PARAM4: "an item's param4 is invalid",
+    mavlink.MAV_MISSION_INVALID_PARAM5_X: "an item's x (latitude) is invalid",
+    mavlink.MAV_MISSION_INVALID_PARAM6_Y: "an item's y (longitude) is invalid",
+    mavlink.MAV_MISSION_INVALID_PARAM7: "an item's z (altitude) is invalid",
+    mavlink.MAV_MISSION_INVALID_SEQUENCE: "an item arrived out of sequence",
+    mavlink.MAV_MISSION_DENIED: "the vehicle is not accepting missions now (denied)",
+    mavlink.MAV_MISSION_OPERATION_CANCELLED: "the transfer was cancelled",
+}
+
+
+def result_name(result: int) -> str:
+    entry = mavlink.enums["MAV_MISSION_RESULT"].get(int(result))
+    return entry.name if entry is not None and not entry.name.endswith("ENUM_END") else f"MAV_MISSION_RESULT {result}"
+
+
+class MissionResultError(LinkError):
+    """The vehicle ended a transfer with a MAV_MISSION_RESULT other than ACCEPTED."""
+
+    def __init__(self, result: int, mission_type: int, what: str, extra: str = ""):
+        self.result = int(result)
+        self.mission_type = mission_type
+        hint = RESULT_HINTS.get(self.result, "refused")
+        super().__init__(f"{what} refused by the vehicle: {result_name(self.result)} ({hint}){extra}")
+
+
+@dataclass(frozen=True)
+class TransferOptions:
+    """Timing and redundancy of transfers (defaults follow the MAVLink spec's suggestions)."""
+
+    timeout_s: float = 1.5         #: least silence that ends an attempt
+    item_timeout_s: float = 0.25   #: resend interval for COUNT / items / requests
+    retries: int = 5               #: silent resend intervals in a row before an attempt ends
+    copies: int = 2                #: copies of each requested item (or request) sent
+    lookahead: int = 1             #: items after the requested one sent with it
+    attempts: int = 3              #: whole transfers tried before giving up
+    ready_timeout_s: float = 30.0  #: how long NO_SPACE before the first request is retried
+
+    def __post_init__(self):
+        if self.timeout_s <= 0 or self.item_timeout_s <= 0:
+            raise ValueError("timeouts must be positive")
+        if self.retries < 0 or self.copies < 1 or self.lookahead < 0 or self.attempts < 1:
+            raise ValueError("retries >= 0, copies >= 1, lookahead >= 0, attempts >= 1 required")
+
+
+@dataclass
+class TransferReport:
+    """What one upload or download did (for --json and the benchmark)."""
+
+    direction: str
+    mission_type: int
+    count: int
+    attempts: int = 0
+    duration_s: float = 0.0
+    settled_by_download: bool = False
+    requests_seen: int = 0
+    items_sent: int = 0
+    notes: list = field(default_factory=list)
+
+    def as_dict(self) -> dict:
+        return {"direction": self.direction, "mission_type": MISSION_TYPE_NAMES.get(self.mission_type, self.mission_type),
+                "count": self.count, "attempts": self.attempts, "duration_s": round(self.duration_s, 3),
+                "settled_by_download": self.settled_by_download, "requests_seen": self.requests_seen,
+                "items_sent": self.items_sent, "notes": list(self.notes)}
+
+
+class _AttemptFailed(Exception):
+    def __init__(self, why: str, all_sent: bool):
+        super().__init__(why)
+        self.why, self.all_sent = why, all_sent
+
+
+ProgressFn = Callable[[str, int, int], None]
+
+
+class MissionClient:
+    """Mission transfers with one vehicle over a :class:`~uavmission.link.connection.Link`.
+
+    ``link`` needs ``send(msg)``, ``recv(timeout_s)`` and ``clock()``; its
+    ``conn.mav`` supplies our own system/component ids. ``firmware`` selects
+    the tolerance used when a download settles an upload (see
+    :mod:`uavmission.link.compare`).
+    """
+
+    def __init__(self, link, target_system: int, target_component: int,
+                 options: TransferOptions = TransferOptions(), *, firmware: str = "generic",
+                 progress: ProgressFn | None = None):
+        self.link = link
+        self.ts, self.tc = int(target_system), int(target_component)
+        self.opt = options
+        self.firmware = firmware
+        self.progress = progress
+        self.statustext: list[str] = []
+        self._serving: dict[int, list] = {}  # mission_type -> MISSION_ITEM_INT messages being offered
+
+    # -- helpers
+    def _own(self) -> tuple[int, int]:
+        mav = getattr(getattr(self.link, "conn", None), "mav", None)
+        if mav is None:
+            return 255, 190
+        return mav.srcSystem, mav.srcComponent
+
+    def _from_vehicle(self, msg) -> bool:
+        if msg.get_srcSystem() != self.ts:
+            return False
+        if self.tc and msg.get_srcComponent() != self.tc:
+            return False
+        target = getattr(msg, "target_system", None)
+        if target is not None and target not in (0, self._own()[0]):
+            return False
+        return True
+
+    def _note_status(self, msg) -> None:
+        if msg.get_type() == "STATUSTEXT" and msg.get_srcSystem() == self.ts:
+            text = msg.text if isinstance(msg.text, str) else msg.text.decode("utf-8", "replace")
+            self.statustext.append(text.rstrip("\x00"))
+            del self.statustext[:-10]
+
+    def _send_n(self, msg, n: int) -> None:
+        for _ in range(n):
+            self.link.send(msg)
+
+    def _report_progress(self, phase: str, done: int, total: int) -> None:
+        if self.progress is not None:
+            self.progress(phase, done, total)
+
+    def _serve_request(self, msg) -> bool:
+        """Answer a MISSION_REQUEST(_INT) for a list we are offering; True if it was one."""
+        if msg.get_type() not in ("MISSION_REQUEST_INT", "MISSION_REQUEST"):
+            return False
+        msgs = self._serving.get(getattr(msg, "mission_type", MISSION))
+        if msgs is not None and 0 <= msg.seq < len(msgs):
+            self._send_n(msgs[msg.seq], self.opt.copies)
+        return True
+
+    def _cancel(self, mission_type: int) -> None:
+        ack = mavlink.MAVLink_mission_ack_message(self.ts, self.tc, mavlink.MAV_MISSION_OPERATION_CANCELLED,
+                                                  mission_type)
+        try:
+            self._send_n(ack, max(2, self.opt.copies))
+        except Exception:
+            pass
+
+    # -- upload
+    def upload(self, items: Sequence[MissionItem], mission_type: int = MISSION) -> TransferReport:
+        """Upload ``items`` (seq renumbered 0..n-1) as ``mission_type``; raises on failure."""
+        what = f"{MISSION_TYPE_NAMES.get(mission_type, mission_type)} upload ({len(items)} items)"
+        items = [replace(it, seq=i, mission_type=mission_type) for i, it in enumerate(items)]
+        msgs = [it.to_message(self.ts, self.tc) for it in items]
+        report = TransferReport("upload", mission_type, len(items))
+        t0 = self.link.clock()
+        self._serving[mission_type] = msgs
+        try:
+            last_why = ""
+            for attempt in range(1, self.opt.attempts + 1):
+                report.attempts = attempt
+                try:
+                    self._upload_once(msgs, mission_type, report, what)
+                    report.duration_s = self.link.clock() - t0
+                    return report
+                except _AttemptFailed as failed:
+                    last_why = failed.why
+                    report.notes.append(f"attempt {attempt}: {failed.why}")
+                # settle by download: does the vehicle hold our mission anyway?
+                try:
+                    held = self.download(mission_type, _settling=True)
+                except LinkError as exc:
+                    report.notes.append(f"attempt {attempt}: settling download failed: {exc}")
+                    continue
+                from .compare import compare_items
+                if not compare_items(items, held, self.firmware, mission_type):
+                    report.settled_by_download = True
+                    report.notes.append(f"attempt {attempt}: no ACK, but the vehicle holds all "
+                                        f"{len(items)} items (checked by download)")
+                    report.duration_s = self.link.clock() - t0
+                    return report
+                report.notes.append(f"attempt {attempt}: the vehicle holds {len(held)} items that differ; restarting")
+            raise LinkError(f"{what} failed after {self.opt.attempts} attempts: {last_why}; "
+                            f"the vehicle does not hold the complete mission")
+        except KeyboardInterrupt:
+            self._cancel(mission_type)
+            raise
+        finally:
+            report.duration_s = self.link.clock() - t0
+
+    def _upload_once(self, msgs: list, mission_type: int, report: TransferReport, what: str) -> None:
+        n = len(msgs)
+        opt = self.opt
+        count_msg = mavlink.MAVLink_mission_count_message(self.ts, self.tc, n, mission_type)
+        self.link.send(count_msg)
+        now = self.link.clock()
+        last_heard = now
+        silent = 0
+        next_timer = now + opt.item_timeout_s
+        last_req = -1
+        highest_sent = -1
+        no_space_since = None
+
+        def send_window(seq: int) -> None:
+            nonlocal highest_sent
+            self._send_n(msgs[seq], opt.copies)
+            report.items_sent += opt.copies
+            end = min(n, seq + 1 + opt.lookahead)
+            for j in range(seq + 1, end):
+                self.link.send(msgs[j])
+                report.items_sent += 1
+            highest_sent = max(highest_sent, end - 1)
+
+        while True:
+            now = self.link.clock()
+            msg = self.link.recv(max(0.0, next_timer - now))
+            now = self.link.clock()
+            if msg is not None:
+                self._note_status(msg)
+                mtype = msg.get_type()
+                if not self._from_vehicle(msg):
+                    pass
+                elif mtype in ("MISSION_REQUEST_INT", "MISSION_REQUEST"):
+                    rtype = getattr(msg, "mission_type", MISSION)
+                    if rtype != mission_type:
+                        self._serve_request(msg)
+                    elif 0 <= msg.seq < n:
+                        report.requests_seen += 1
+                        silent, last_heard = 0, now
+                        last_req = max(last_req, msg.seq)  # a reordered old request is stale
+                        send_window(msg.seq)
+                        self._report_progress("upload", msg.seq, n)
+                        next_timer = now + opt.item_timeout_s
+                elif mtype == "MISSION_ACK" and getattr(msg, "mission_type", MISSION) == mission_type:
+                    r = msg.type
+                    if r == mavlink.MAV_MISSION_ACCEPTED:
+                        if n == 0 or highest_sent >= n - 1:
+                            self._report_progress("upload", n, n)
+                            return
+                    elif r == mavlink.MAV_MISSION_INVALID_SEQUENCE and last_req >= 0:
+                        pass  # ArduPilot's answer to a duplicate / look-ahead item; it re-requests
+                    elif r == mavlink.MAV_MISSION_NO_SPACE and last_req < 0 and n > 0:
+                        if no_space_since is None:
+                            no_space_since = now
+                        waited = now - no_space_since
+                        if waited >= opt.ready_timeout_s:
+                            extra = f"; still refused after retrying for {waited:.0f} s"
+                            if self.statustext:
+                                extra += f' (vehicle says: "{self.statustext[-1]}")'
+                            raise MissionResultError(r, mission_type, what, extra)
+                        silent, last_heard = 0, now
+                        next_timer = now + 1.0  # not ready yet: ask again in a second
+                    elif r == mavlink.MAV_MISSION_OPERATION_CANCELLED and last_req < 0:
+                        pass  # an echo of an earlier cancelled transfer
+                    else:
+                        extra = f' (vehicle says: "{self.statustext[-1]}")' if self.statustext else ""
+                        raise MissionResultError(r, mission_type, what, extra)
+                if now < next_timer:
+                    continue
+            # resend interval expired without progress
+            silent += 1
+            if silent > opt.retries and now - last_heard >= opt.timeout_s:
+                if highest_sent >= n - 1 and n > 0:
+                    raise _AttemptFailed(f"no MISSION_ACK after the last item ({now - last_heard:.1f} s)", True)
+                if last_req < 0:
+                    raise _AttemptFailed(f"no answer to MISSION_COUNT ({now - last_heard:.1f} s)", False)
+                raise _AttemptFailed(f"the vehicle stopped requesting items at item {last_req} "
+                                     f"({now - last_heard:.1f} s)", False)
+            if last_req < 0:
+                self.link.send(count_msg)
+            else:
+                # the item the vehicle waits for is between the highest it asked for and
+                # one past the highest we sent (its request may be the one lost). Always
+                # include it: MAVSDK restarts its re-request timer on any item it gets,
+                # so resending only stale items would keep it silent for ever.
+                for j in range(last_req, min(n, highest_sent + 2)):
+                    self.link.send(msgs[j])
+                    report.items_sent += 1
+                highest_sent = max(highest_sent, min(n - 1, highest_sent + 1))
+            next_timer = now + opt.item_timeout_s
+
+    # -- download
+    def download(self, mission_type: int = MISSION, _settling: bool = False) -> list[MissionItem]:
+        """Read the vehicle's list of ``mission_type`` items (retrying the whole read ``attempts`` times)."""
+        last = None
+        attempts = 1 if _settling else self.opt.attempts
+        try:
+            for _ in range(attempts):
+                try:
+                    return self._download_once(mission_type)
+                except _AttemptFailed as failed:
+                    last = failed.why
+        except KeyboardInterrupt:
+            self._cancel(mission_type)
+            raise
+        raise LinkError(f"{MISSION_TYPE_NAMES.get(mission_type, mission_type)} download failed after "
+                        f"{attempts} attempt{'s' if attempts > 1 else ''}: {last}")
+
+    def _download_once(self, mission_type: int) -> list[MissionItem]:
+        opt = self.opt
+        what = f"{MISSION_TYPE_NAMES.get(mission_type, mission_type)} download"
+        list_msg = mavlink.MAVLink_mission_request_list_message(self.ts, self.tc, mission_type)
+        self._send_n(list_msg, 1)
+        now = self.link.clock()
+        last_heard, silent = now, 0
+        next_timer = now + opt.item_timeout_s
+        count = None
+        got: dict[int, MissionItem] = {}
+        walk = 0  # next seq to ask for: a sequential vehicle (MAVSDK) answers only seq <= its position
+
+        def request_next():
+            nonlocal walk
+            while walk < count and walk in got and walk_skip:
+                walk += 1
+            seq = walk if walk < count else next(s for s in range(count) if s not in got)
+            self._send_n(mavlink.MAVLink_mission_request_int_message(self.ts, self.tc, seq, mission_type),
+                         opt.copies)
+
+        walk_skip = True
+
+        def finish():
+            ack = mavlink.MAVLink_mission_ack_message(self.ts, self.tc, mavlink.MAV_MISSION_ACCEPTED, mission_type)
+            self._send_n(ack, opt.copies)
+            self._report_progress("download", count, count)
+            return [got[s] for s in range(count)]
+
+        while True:
+            now = self.link.clock()
+            msg = self.link.recv(max(0.0, next_timer - now))
+            now = self.link.clock()
+            if msg is not None:
+                self._note_status(msg)
+                mtype = msg.get_type()
+                if not self._from_vehicle(msg):
+                    pass
+                elif mtype in ("MISSION_REQUEST_INT", "MISSION_REQUEST"):
+                    self._serve_request(msg)
+                elif getattr(msg, "mission_type", MISSION) != mission_type:
+                    pass
+                elif mtype == "MISSION_COUNT":
+                    if count is None or msg.count != count:
+                        count = int(msg.count)
+                        got.clear()
+                        walk, walk_skip = 0, True
+                        silent, last_heard = 0, now
+                        if count == 0:
+                            return finish()
+                        request_next()
+                        next_timer = now + opt.item_timeout_s
+                    elif got:
+                        # a new COUNT mid-transfer: the vehicle restarted its side (a duplicated or
+                        # resent REQUEST_LIST); walk again from 0 -- it answers nothing beyond
+                        walk, walk_skip = 0, False
+                        request_next()
+                        next_timer = now + opt.item_timeout_s
+                elif mtype in ("MISSION_ITEM_INT", "MISSION_ITEM") and count is not None:
+                    if 0 <= msg.seq < count:
+                        fresh = msg.seq not in got
+                        if fresh:
+                            got[msg.seq] = MissionItem.from_message(msg)
+                            self._report_progress("download", len(got), count)
+                        if len(got) == count:
+                            return finish()
+                        if msg.seq >= walk:
+                            walk = msg.seq + 1
+                            if fresh or not walk_skip:
+                                silent, last_heard = 0, now
+                            if walk >= count or walk in got:
+                                walk_skip = True
+                            request_next()
+                            next_timer = now + opt.item_timeout_s
+                elif mtype == "MISSION_ACK" and msg.type != mavlink.MAV_MISSION_ACCEPTED:
+                    if msg.type == mavlink.MAV_MISSION_OPERATION_CANCELLED:
+                        raise _AttemptFailed("the vehicle cancelled the download", False)
+                    raise MissionResultError(msg.type, mission_type, what)
+                if now < next_timer:
+                    continue
+            silent += 1
+            if silent > opt.retries and now - last_heard >= opt.timeout_s:
+                where = "MISSION_COUNT" if count is None else f"item {min(s for s in range(count) if s not in got)}"
+                raise _AttemptFailed(f"no {where} from the vehicle ({now - last_heard:.1f} s)", False)
+            if count is None:
+                self._send_n(list_msg, 1)
+            else:
+                request_next()
+            next_timer = now + opt.item_timeout_s
+
+    # -- clear
+    def clear(self, mission_type: int = ALL_TYPES) -> None:
+        """MISSION_CLEAR_ALL for ``mission_type`` (default: all types), waiting for the ACK."""
+        opt = self.opt
+        what = f"clearing {MISSION_TYPE_NAMES.get(mission_type, 'all mission types')}"
+        clear_msg = mavlink.MAVLink_mission_clear_all_message(self.ts, self.tc, mission_type)
+        tries = 0
+        while tries <= opt.retries * max(1, opt.attempts):
+            self.link.send(clear_msg)
+            tries += 1
+            deadline = self.link.clock() + opt.item_timeout_s * 2
+            while True:
+                left = deadline - self.link.clock()
+                if left <= 0:
+                    break
+                msg = self.link.recv(left)
+                if msg is None:
+                    break
+                self._note_status(msg)
+                if not self._from_vehicle(msg):
+                    continue
+                if self._serve_request(msg):
+                    continue
+                if msg.get_type() == "MISSION_ACK" and getattr(msg, "mission_type", MISSION) in (mission_type, ALL_TYPES):
+                    if msg.type == mavlink.MAV_MISSION_ACCEPTED:
+                        return
+                    raise MissionResultError(msg.type, mission_type, what)
+        raise LinkError(f"{what}: no MISSION_ACK after {tries} MISSION_CLEAR_ALL")
+
+
+def mission_lists(mission: Mission) -> list[tuple[int, tuple[MissionItem, ...]]]:
+    """The (mission_type, items) lists an upload sends: the mission always, fence/rally when present."""
+    out = [(MISSION, mission.items)]
+    if mission.fence:
+        out.append((FENCE, mission.fence))
+    if mission.rally:
+        out.append((RALLY, mission.rally))
+    return out
+
+
+def upload_mission(client: MissionClient, mission: Mission, *, verify: bool = False,
+                   clear_first: bool = False) -> dict:
+    """Upload a Mission's lists (mission, fence, rally); with ``verify`` download and compare each.
+
+    Returns a summary dict; raises LinkError / MissionResultError / VerifyError.
+    """
+    from .compare import compare_items
+    t0 = client.link.clock()
+    summary = {"target": {"system": client.ts, "component": client.tc}, "transfers": [], "verified": False}
+    if clear_first:
+        client.clear(ALL_TYPES)
+    for mtype, items in mission_lists(mission):
+        rep = client.upload(items, mtype)
+        summary["transfers"].append(rep.as_dict())
+    if verify:
+        for mtype, items in mission_lists(mission):
+            held = client.download(mtype)
+            diffs = compare_items(items, held, client.firmware, mtype)
+            if diffs:
+                more = f" (and {len(diffs) - 3} more)" if len(diffs) > 3 else ""
+                raise VerifyError(f"verify: the {MISSION_TYPE_NAMES[mtype]} read back from the vehicle differs: "
+                                  + "; ".join(diffs[:3]) + more)
+            summary["transfers"].append({"direction": "verify", "mission_type": MISSION_TYPE_NAMES[mtype],
+                                         "count": len(held), "identical": True})
+        summary["verified"] = True
+    summary["duration_s"] = round(client.link.clock() - t0, 3)
+    return summary
+
+
+def wait_ms(seconds: float) -> None:  # pragma: no cover - tiny helper for scripts
+    time.sleep(seconds)

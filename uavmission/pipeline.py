@@ -1,0 +1,175 @@
+"""One call from targets to a flyable mission: project, plan, sample, build.
+
+``plan_mission`` is what ``uavmission plan``, ``upload``, ``validate`` and ``sitl``
+use when they are given a targets file to plan on the fly::
+
+    from uavmission.formats import read_targets
+    from uavmission.pipeline import plan_mission
+    pm = plan_mission(read_targets("survey.csv"), airspeed_mps=22, firmware="ardupilot")
+    pm.mission.items        # MAVLink mission items, ready for formats.* or link.*
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import InputError, PlanningError
+from .mission import ENDS, Home, Mission, MissionOptions, build, overhead_items
+from .sample import Waypoints, min_waypoints, sample_tour
+from .targets import Targets
+from .vehicle import VehicleModel
+
+#: consecutive targets closer than this (m) are the same place
+DUPLICATE_M = 0.01
+
+
+@dataclass(frozen=True, eq=False)
+class PlannedMission:
+    """Everything one planning run produced, stage by stage."""
+
+    targets: Targets
+    frame: object            # uavmission.geo.LocalFrame
+    points: np.ndarray       # (n, 2) metres, x east / y north
+    tour: object             # uavmission.plan.Tour
+    waypoints: Waypoints
+    mission: Mission
+    vehicle: VehicleModel
+    warnings: tuple[str, ...] = field(default=())
+
+    @property
+    def rho(self) -> float:
+        return float(self.tour.rho)
+
+    def summary(self) -> dict:
+        """Plain numbers (for ``--json`` and reports); headings in compass degrees."""
+        from .geo import heading_rad_to_compass_deg
+
+        t = self.tour
+        return {
+            "source": self.targets.source, "targets": len(self.targets),
+            "method": t.method, "turn_radius_m": self.rho,
+            "length_m": t.length, "lower_bound_m": t.lower_bound, "gap": t.gap,
+            "headings_deg": [float(v) for v in np.atleast_1d(heading_rad_to_compass_deg(t.headings))],
+            "waypoints": len(self.waypoints), "items": len(self.mission.items),
+            "max_deviation_m": self.waypoints.max_deviation_m,
+            "tolerance_m": self.waypoints.tolerance_m,
+            "firmware": self.mission.firmware, "end": self.mission.meta.get("end"),
+            "vehicle": self.vehicle.summary(), "warnings": list(self.warnings),
+        }
+
+
+def _check_targets(targets: Targets) -> None:
+    n = len(targets)
+    src = targets.source
+    if n < 2:
+        raise InputError(f"{src}: {n} target{'s' if n != 1 else ''}; a mission needs at least 2")
+    lat = np.asarray(targets.lat_deg, dtype=float)
+    lon = np.asarray(targets.lon_deg, dtype=float)
+    for i in range(n):
+        where = f"{src}: {targets.locations[i]}"
+        if not (math.isfinite(lat[i]) and math.isfinite(lon[i])):
+            raise InputError(f"{where}: latitude/longitude is not a finite number")
+        if abs(lat[i]) > 90:
+            raise InputError(f"{where}: latitude {lat[i]} outside [-90, 90]")
+        if abs(lon[i]) > 180:
+            raise InputError(f"{where}: longitude {lon[i]} outside [-180, 180]")
+
+
+def _home(home) -> Home | None:
+    if home is None or isinstance(home, Home):
+        return home
+    vals = tuple(home)
+    if len(vals) not in (2, 3):
+        raise InputError(f"home must be (lat, lon[, alt_amsl]), got {home!r}")
+    return Home(*(float(v) for v in vals))
+
+
+def plan_mission(targets: Targets, *, radius_m: float | None = None, airspeed_mps: float | None = None,
+                 bank_deg: float | None = None, wind_mps: float = 0.0, l1_period_s: float | None = None,
+                 l1_damping: float | None = None, firmware: str = "ardupilot", method: str = "optimal",
+                 altitude_m: float = 100.0, tolerance_m: float = 1.0, max_items: int | None = None,
+                 takeoff_alt_m: float | None = None, takeoff_pitch_deg: float = 15.0,
+                 takeoff_heading_rad: float | None = None, end: str = "rtl",
+                 land_heading_rad: float | None = None, land_approach_alt_m: float = 40.0,
+                 lead_in_m: float | None = None, loiter_clockwise: bool | None = None,
+                 home=None, start_heading_rad: float | None = None, end_heading_rad: float | None = None,
+                 closed: bool = False, time_budget_s: float = 10.0, gap: float = 1e-3,
+                 progress=None) -> PlannedMission:
+    """Plan a mission through ``targets`` in order.
+
+    Vehicle: ``radius_m`` (used exactly) or ``airspeed_mps`` [``bank_deg``,
+    ``wind_mps``, ``l1_period_s``, ``l1_damping``] (see :mod:`uavmission.vehicle`).
+    ``firmware``: "ardupilot" | "px4" | "generic"; ``method``: "optimal" | "approx".
+    Altitudes are metres relative to home (per-target altitudes from the input win).
+    ``tolerance_m``: how far the waypoint polyline may leave the planned path;
+    ``max_items``: mission size limit (None: the firmware's default).
+    Headings are radians CCW from east (the CLI converts from compass degrees).
+    """
+    from .geo import LocalFrame
+    from .plan import plan_tour
+
+    if not isinstance(targets, Targets):
+        raise InputError(f"expected Targets, got {type(targets).__name__}")
+    _check_targets(targets)
+    if end not in ENDS:
+        raise InputError(f"unknown mission end {end!r}; expected one of {', '.join(ENDS)}")
+    vehicle = VehicleModel.from_options(firmware, radius_m=radius_m, airspeed_mps=airspeed_mps,
+                                        bank_deg=bank_deg, wind_mps=wind_mps, l1_period_s=l1_period_s,
+                                        l1_damping=l1_damping)
+    prof = vehicle.profile
+    rho = vehicle.turn_radius_m
+    for name, v in (("altitude", altitude_m), ("tolerance", tolerance_m)):
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+            raise InputError(f"{name} must be a finite number > 0 m, got {v}")
+    alt = np.asarray(targets.alt_m, dtype=float)
+    if np.any(np.isinf(alt)):
+        i = int(np.flatnonzero(np.isinf(alt))[0])
+        raise InputError(f"{targets.source}: {targets.locations[i]}: altitude is not finite")
+
+    frame = LocalFrame.centred_on(targets.lat_deg, targets.lon_deg)
+    x, y = frame.to_local(targets.lat_deg, targets.lon_deg)
+    points = np.column_stack([np.atleast_1d(x), np.atleast_1d(y)])
+    d = np.hypot(*np.diff(points, axis=0).T)
+    if np.any(d < DUPLICATE_M):
+        i = int(np.flatnonzero(d < DUPLICATE_M)[0])
+        raise InputError(f"{targets.source}: {targets.locations[i + 1]} is the same place as "
+                         f"{targets.locations[i]} (consecutive duplicate target)")
+    if closed and float(np.hypot(*(points[-1] - points[0]))) < DUPLICATE_M:
+        raise InputError(f"{targets.source}: with --closed the last target must not repeat the first "
+                         f"({targets.locations[-1]}); the tour returns to it by itself")
+
+    try:
+        tour = plan_tour(points, rho, method=method, start_heading=start_heading_rad,
+                         end_heading=end_heading_rad, closed=closed, time_budget_s=time_budget_s,
+                         gap=gap, progress=progress)
+    except PlanningError as exc:
+        raise PlanningError(f"{targets.source}: {exc}") from None
+
+    options = MissionOptions(altitude_m=float(altitude_m), takeoff_alt_m=takeoff_alt_m,
+                             takeoff_pitch_deg=float(takeoff_pitch_deg), takeoff_heading_rad=takeoff_heading_rad,
+                             lead_in_m=lead_in_m, end=end, land_heading_rad=land_heading_rad,
+                             land_approach_alt_m=float(land_approach_alt_m),
+                             loiter_clockwise=loiter_clockwise, home=_home(home))
+    limit = prof.max_items if max_items is None else max_items
+    if int(limit) != limit or limit < 1:
+        raise InputError(f"max items must be a whole number >= 1, got {max_items}")
+    over = overhead_items(prof.name, options, vehicle.airspeed_mps is not None)
+    budget = int(limit) - over
+    if budget < min_waypoints(tour):
+        raise PlanningError(
+            f"{targets.source}: the mission needs at least {min_waypoints(tour) + over} items "
+            f"({min_waypoints(tour)} targets + {over} for home/take-off/end) but max items is {int(limit)}")
+    step_cap = math.radians(prof.max_arc_step_deg) if prof.max_arc_step_deg else None
+    waypoints = sample_tour(tour, tolerance_m=tolerance_m, max_items=budget, max_step_rad=step_cap)
+    meta = {"method": tour.method, "length_m": tour.length, "lower_bound_m": tour.lower_bound,
+            "gap": tour.gap, "tolerance_m": float(tolerance_m),
+            "max_deviation_m": waypoints.max_deviation_m, "source": targets.source}
+    mission = build(waypoints, frame, vehicle, options, target_alt_m=alt, meta=meta)
+    return PlannedMission(targets=targets, frame=frame, points=points, tour=tour, waypoints=waypoints,
+                          mission=mission, vehicle=vehicle, warnings=tuple(waypoints.warnings))
+
+
+__all__ = ["plan_mission", "PlannedMission"]

@@ -1,0 +1,417 @@
+"""``method="optimal"``: near-optimal Dubins tours through points in order, with a certified gap.
+
+Two numbers are computed and returned together:
+
+* an **upper bound** -- a real tour. A heading-grid dynamic programme over the
+  sequence (every leg's Dubins length for k x k heading pairs, O(n k^2) with the
+  batched kernel, shortest path through the layered graph) gives the starting
+  headings; coordinate descent on the exact leg lengths (each heading, or each
+  pair of neighbouring headings, moved with the others fixed: pattern and
+  parabolic steps) polishes them. The approx tour (when the instance meets its
+  precondition) and the lower bound's own path are further starting points; the
+  best result is kept, so the tour is never worse than any of them.
+* a **lower bound** -- the Dubins interval bound (Manyam, Rathinam et al.): the
+  heading circle at each point is cut into intervals, every leg gets the exact
+  shortest length between each pair of intervals (a relaxation: the two legs at a
+  point may use different headings of the same interval), and the shortest path
+  through that layered graph is <= every tour. It is refined adaptively (branch and
+  bound): each round, for every interval the cheapest relaxed tour *through* it is
+  known (forward + backward pass); intervals whose value is >= the target
+  ``length / (1 + gap)`` are dropped for good (their value is remembered as a floor:
+  the certified bound is min(floor, current relaxed optimum)), the intervals on the
+  relaxed optimum's path and its near-ties are halved, and the graph is solved again
+  -- until ``length / bound <= 1 + gap`` or the time budget is spent.
+
+``Tour.lower_bound`` is exactly what was proved and ``Tour.gap`` follows from it;
+nothing is claimed beyond it. Constraints (start pose, start / end heading, closed
+tour) enter both bounds identically: a fixed heading is a zero-width interval, a
+start pose a fixed first leg, a closed tour a cycle through point 0's states.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from ..errors import PlanningError
+from . import _optkernels as K
+from .tour import Tour
+
+TWO_PI = 2.0 * math.pi
+#: heading-grid size of the upper-bound DP
+UB_GRID = 64
+#: consecutive points closer than this (in units of rho) share one heading variable
+GLUE_TOL = 1e-7
+#: intervals whose relaxed value is within this fraction of (target - bound) of the
+#: bound are split together with the bound's own path
+NEAR_TIE = 0.0
+
+
+def _check_angle(name: str, v) -> float:
+    try:
+        a = float(v)
+    except (TypeError, ValueError):
+        raise PlanningError(f"{name} must be a number (radians), got {v!r}") from None
+    if not math.isfinite(a):
+        raise PlanningError(f"{name} must be finite, got {a}")
+    return a
+
+
+class _Problem:
+    """The constrained instance in the form the kernels take."""
+
+    def __init__(self, pts, rho, start_pose, start_heading, end_heading, closed):
+        self.pts = pts
+        self.n = n = len(pts)
+        self.xs = np.ascontiguousarray(pts[:, 0])
+        self.ys = np.ascontiguousarray(pts[:, 1])
+        self.rho = rho
+        self.closed = bool(closed)
+        self.fixed = np.full(n, np.nan)
+        if start_heading is not None:
+            self.fixed[0] = _check_angle("start_heading", start_heading)
+        if end_heading is not None:
+            eh = _check_angle("end_heading", end_heading)
+            last = 0 if self.closed else n - 1
+            if not np.isnan(self.fixed[last]) and not _same_angle(self.fixed[last], eh):
+                raise PlanningError(
+                    "closed tour: end_heading (the heading on returning to point 0) must equal "
+                    f"start_heading, got {eh} and {self.fixed[last]} rad")
+            self.fixed[last] = eh
+        self.has_start = start_pose is not None
+        if self.has_start:
+            sp = np.asarray(start_pose, dtype=float).reshape(-1)
+            if sp.shape != (3,) or not np.all(np.isfinite(sp)):
+                raise PlanningError(f"start_pose must be finite (x_m, y_m, heading_rad), got {start_pose!r}")
+            self.sx, self.sy, self.sh = (float(v) for v in sp)
+            self.start_pose = (self.sx, self.sy, self.sh)
+        else:
+            self.sx = self.sy = self.sh = 0.0
+            self.start_pose = None
+        self.n_legs = n if self.closed else n - 1
+        # heading groups: runs of (numerically) coincident consecutive points
+        d = np.hypot(np.diff(self.xs), np.diff(self.ys)) / rho
+        starts = [0] + [i + 1 for i in range(n - 1) if d[i] > GLUE_TOL]
+        self.gs = np.array(starts, dtype=np.int64)
+        self.ge = np.array(starts[1:] + [n], dtype=np.int64) - 1
+        self.gfixed = np.array([bool(np.any(~np.isnan(self.fixed[a:b + 1])))
+                                for a, b in zip(self.gs, self.ge)])
+
+    def length(self, th) -> float:
+        return float(K.tour_length(self.xs, self.ys, th, self.rho, self.closed, self.has_start,
+                                   self.sx, self.sy, self.sh))
+
+    def apply_fixed(self, th) -> np.ndarray:
+        th = np.array(th, dtype=float)
+        m = ~np.isnan(self.fixed)
+        th[m] = self.fixed[m]
+        # a glued group with one fixed member takes that heading everywhere
+        for g, (a, b) in enumerate(zip(self.gs, self.ge)):
+            if b > a and self.gfixed[g]:
+                fv = self.fixed[a:b + 1]
+                th[a:b + 1] = np.where(np.isnan(fv), fv[~np.isnan(fv)][0], fv)
+        return th
+
+    def unify_groups(self, th) -> np.ndarray:
+        """Give each free glued group one heading (the member's heading that is best)."""
+        th = np.array(th, dtype=float)
+        for g, (a, b) in enumerate(zip(self.gs, self.ge)):
+            if b > a and not self.gfixed[g]:
+                best, bh = math.inf, th[a]
+                for h in th[a:b + 1]:
+                    cand = th.copy()
+                    cand[a:b + 1] = h
+                    v = self.length(cand)
+                    if v < best:
+                        best, bh = v, h
+                th[a:b + 1] = bh
+        return th
+
+    def refine(self, th, delta0=0.05, max_sweeps=400) -> tuple[np.ndarray, float]:
+        th = self.unify_groups(self.apply_fixed(th))
+        if self.n_legs + int(self.has_start) > 0:
+            K.refine(self.xs, self.ys, th, self.gfixed, self.gs, self.ge, self.rho, self.closed,
+                     self.has_start, self.sx, self.sy, self.sh, delta0, max_sweeps, 1e-12)
+        return th, self.length(th)
+
+    def start_costs_headings(self, h) -> np.ndarray:
+        if not self.has_start:
+            return np.zeros(len(h))
+        return np.array([K.leg_length(self.sx, self.sy, self.sh, self.xs[0], self.ys[0], float(v),
+                                      self.rho) for v in h])
+
+
+def _same_angle(a: float, b: float) -> bool:
+    return abs((a - b + math.pi) % TWO_PI - math.pi) <= 1e-12
+
+
+# ----------------------------------------------------------- upper bound ----
+
+def _grid_dp(prob: _Problem, k: int, offset: float = 0.0) -> np.ndarray:
+    """Headings of the shortest tour when every free heading is one of k grid values."""
+    n = prob.n
+    grid = offset + TWO_PI * np.arange(k) / k
+    sets = []
+    for i in range(n):
+        if not np.isnan(prob.fixed[i]):
+            sets.append(np.array([prob.fixed[i]]))
+        elif i == 0 and prob.closed and n > 200:
+            sets.append(offset + TWO_PI * np.arange(16) / 16)   # closed, long: coarser cut layer
+        else:
+            sets.append(grid)
+    offs = np.zeros(n + 1, dtype=np.int64)
+    offs[1:] = np.cumsum([len(s) for s in sets])
+    h = np.concatenate(sets)
+    tab, toffs = K.heading_tables(prob.xs, prob.ys, h, offs, prob.n_legs, prob.rho)
+    init = prob.start_costs_headings(sets[0])
+    _, _, path = K.solve_layers(tab, toffs, offs, init, prob.closed, False)
+    return h[offs[:-1] + path]
+
+
+def _approx_headings(prob: _Problem, pts, rho, start_pose, start_heading, end_heading, closed):
+    """The approx tour's headings when approx handles the instance, else None."""
+    try:
+        from .approx import plan_approx
+        t = plan_approx(pts, rho, lower_bound=False, start_pose=start_pose,
+                        start_heading=start_heading, end_heading=end_heading, closed=closed)
+    except (ImportError, PlanningError, TypeError, ValueError, NotImplementedError):
+        return None
+    h = np.asarray(getattr(t, "headings", None), dtype=float)
+    if h.shape != (prob.n,) or not np.all(np.isfinite(h)):
+        return None
+    return h
+
+
+# ----------------------------------------------------------- lower bound ----
+
+class _Partition:
+    """Heading intervals per layer, flat: lo, w, offs; ``old_local`` maps to the previous round."""
+
+    def __init__(self, prob: _Problem, k: int):
+        los, ws = [], []
+        for i in range(prob.n):
+            if not np.isnan(prob.fixed[i]):
+                los.append(np.array([prob.fixed[i]]))
+                ws.append(np.zeros(1))
+            else:
+                los.append(TWO_PI * np.arange(k) / k)
+                ws.append(np.full(k, TWO_PI / k))
+        self.lo = np.concatenate(los)
+        self.w = np.concatenate(ws)
+        self.offs = np.zeros(prob.n + 1, dtype=np.int64)
+        self.offs[1:] = np.cumsum([len(v) for v in los])
+        self.layer = np.repeat(np.arange(prob.n), np.diff(self.offs))
+        self.old_local = np.full(len(self.lo), -1, dtype=np.int64)
+
+    @property
+    def size(self) -> int:
+        return len(self.lo)
+
+    def midpoints(self, path) -> np.ndarray:
+        j = self.offs[:-1] + path
+        return self.lo[j] + 0.5 * self.w[j]
+
+    def rebuild(self, keep: np.ndarray, split: np.ndarray, n: int) -> None:
+        split = split & keep & (self.w > 0)
+        reps = np.where(keep, np.where(split, 2, 1), 0)
+        src = np.repeat(np.arange(self.size), reps)
+        # child number within its parent (0 or 1)
+        first = np.cumsum(reps) - reps
+        child = np.arange(len(src)) - np.repeat(first, reps)
+        sp = split[src]
+        half = np.where(sp, 0.5, 1.0) * self.w[src]
+        self.lo = self.lo[src] + child * half
+        self.w = half
+        local = src - self.offs[self.layer[src]]
+        self.old_local = np.where(sp, -1, local).astype(np.int64)
+        self.layer = self.layer[src]
+        self.offs = np.zeros(n + 1, dtype=np.int64)
+        self.offs[1:] = np.cumsum(np.bincount(self.layer, minlength=n))
+
+
+def _start_costs_intervals(prob: _Problem, part: _Partition) -> np.ndarray:
+    m0 = part.offs[1]
+    if not prob.has_start:
+        return np.zeros(m0)
+    one = np.ones(m0)
+    return K.interval_lengths(one * prob.sx, one * prob.sy, one * prob.sh, 0 * one,
+                              one * prob.xs[0], one * prob.ys[0], part.lo[:m0], part.w[:m0], prob.rho)
+
+
+def _contains(h, lo, w, slack=1.0):
+    """Is heading h in [lo - (slack-1) w/2, lo + w + (slack-1) w/2] (mod 2 pi)?"""
+    pad = 0.5 * (slack - 1.0) * w
+    r = np.mod(np.asarray(h) - (lo - pad), TWO_PI)
+    return r <= w + 2 * pad + 1e-12
+
+
+def _locate(part: _Partition, th) -> np.ndarray:
+    """Flat index, per layer, of an interval containing heading th[i] (-1 if pruned)."""
+    n = len(th)
+    r = np.mod(th[part.layer] - part.lo, TWO_PI)
+    inside = (r <= part.w + 1e-12)
+    out = np.full(n, -1, dtype=np.int64)
+    idx = np.flatnonzero(inside)
+    out[part.layer[idx[::-1]]] = idx[::-1]
+    return out[out >= 0]
+
+
+# ------------------------------------------------------------------ entry ----
+
+def plan_optimal(points, rho, gap=1e-3, time_budget_s=10.0, lower_bound=True, intervals=32,
+                 start_pose=None, start_heading=None, end_heading=None, closed=False,
+                 progress=None) -> Tour:
+    """Near-optimal tour through ``points`` ((n, 2) metres) in order, with a certified gap.
+
+    gap: stop once ``length / lower_bound <= 1 + gap``; time_budget_s: wall-clock
+    budget for certifying (the tour found so far and the bound proved so far are
+    returned when it runs out; ``stats["certified"]`` says whether ``gap`` was met).
+    lower_bound: False skips the bound (upper bound only, ``lower_bound=None``).
+    intervals: the bound's initial heading intervals per point (uniform).
+    start_pose (x_m, y_m, heading_rad): an extra first leg from it to point 0.
+    start_heading / end_heading (rad): fixed heading at the first / last point (for a
+    closed tour end_heading is the heading on returning to point 0).
+    closed: add the leg from the last point back to point 0, heading continuous there.
+    progress: callable(fraction_done, message), called once per refinement round.
+    """
+    t0 = time.perf_counter()
+    pts = np.asarray(points, dtype=float)
+    if pts.ndim != 2 or pts.shape[1] != 2 or len(pts) < 1:
+        raise PlanningError(f"points must have shape (n, 2) with n >= 1, got {pts.shape}")
+    rho = float(rho)
+    try:
+        gap = float(gap)
+        time_budget_s = float(time_budget_s)
+        intervals = int(intervals)
+    except (TypeError, ValueError):
+        raise PlanningError("gap, time_budget_s must be numbers and intervals an integer") from None
+    if not (gap >= 0 and math.isfinite(gap)):
+        raise PlanningError(f"gap must be a finite number >= 0, got {gap}")
+    if not time_budget_s > 0:
+        raise PlanningError(f"time_budget_s must be > 0, got {time_budget_s}")
+    if intervals < 1:
+        raise PlanningError(f"intervals must be >= 1, got {intervals}")
+    prob = _Problem(pts, rho, start_pose, start_heading, end_heading, closed)
+    n = prob.n
+    deadline = t0 + time_budget_s
+
+    # ---- upper bound: grid DP + refinement, approx as a second start
+    k = UB_GRID
+    th, ub = prob.refine(_grid_dp(prob, k))
+    seeds = 1
+    ah = _approx_headings(prob, pts, rho, start_pose, start_heading, end_heading, closed)
+    approx_length = None
+    if ah is not None:
+        approx_length = prob.length(prob.apply_fixed(ah))
+        th2, ub2 = prob.refine(ah)
+        seeds += 1
+        if ub2 < ub:
+            th, ub = th2, ub2
+    t_ub = time.perf_counter() - t0
+
+    stats = {"ub_grid": k, "ub_seeds": seeds, "ub_time_s": t_ub, "approx_length": approx_length}
+    lb = None
+    if lower_bound:
+        lb, th, ub, lstats = _certify(prob, th, ub, gap, intervals, deadline, progress)
+        stats.update(lstats)
+    else:
+        stats.update(iterations=0, certified=False)
+
+    legs = _legs(prob, th)
+    tour_len = float(math.fsum(leg.length for leg in legs))
+    if lb is not None:
+        lb = min(lb, tour_len)          # the tour itself bounds the optimum from above
+        stats["gap"] = tour_len / lb - 1.0 if lb > 0 else (0.0 if tour_len <= 0 else math.inf)
+        stats["certified"] = bool(stats["gap"] <= gap)
+    stats["time_s"] = time.perf_counter() - t0
+    stats["length_m"] = tour_len
+    return Tour(points=pts, rho=rho, headings=np.mod(th, TWO_PI), legs=tuple(legs), method="optimal",
+                lower_bound=lb, start_pose=prob.start_pose,
+                end_heading=None if end_heading is None else float(end_heading), closed=prob.closed,
+                stats=stats)
+
+
+def _legs(prob: _Problem, th) -> list:
+    from ..dubins import shortest_path
+    n = prob.n
+    poses = [(float(prob.xs[i]), float(prob.ys[i]), float(th[i])) for i in range(n)]
+    legs = []
+    if prob.has_start:
+        legs.append(shortest_path(prob.start_pose, poses[0], prob.rho))
+    for i in range(n - 1):
+        legs.append(shortest_path(poses[i], poses[i + 1], prob.rho))
+    if prob.closed:
+        legs.append(shortest_path(poses[n - 1], poses[0], prob.rho))
+    return legs
+
+
+def _certify(prob: _Problem, th, ub, gap, k, deadline, progress):
+    """Adaptive interval bound; improves the tour from the bound's paths on the way."""
+    n = prob.n
+    part = _Partition(prob, k)
+    tab = np.empty(0)
+    toffs = np.zeros(prob.n_legs + 1, dtype=np.int64)
+    old_offs = part.offs.copy()
+    floor = math.inf
+    it = 0
+    lb = 0.0
+    ub_from_bound = 0
+    seeds_tried = 0
+    gap0 = None
+    while True:
+        it += 1
+        tab, toffs = K.interval_tables(prob.xs, prob.ys, part.lo, part.w, part.offs, prob.n_legs,
+                                       prob.rho, part.old_local, old_offs, tab, toffs)
+        init = _start_costs_intervals(prob, part)
+        if prob.n_legs == 0 and not prob.has_start:
+            val, through, path = 0.0, np.zeros(part.size), np.zeros(n, dtype=np.int64)
+        else:
+            val, through, path = K.solve_layers(tab, toffs, part.offs, init, prob.closed, True)
+        lb = min(floor, val)
+        target = ub / (1.0 + gap)
+        if lb >= target or (ub - lb) <= 1e-12 * max(ub, 1.0):
+            break
+        # the bound's path as a start for the tour, when it leaves the tour's basin
+        pj = part.offs[:-1] + path
+        if not np.all(_contains(th, part.lo[pj], part.w[pj], 4.0)):
+            cand, cl = prob.refine(part.midpoints(path), delta0=max(float(np.max(part.w[pj])), 1e-3))
+            seeds_tried += 1
+            if cl < ub - 1e-12 * ub:
+                th, ub = cand, cl
+                ub_from_bound += 1
+                target = ub / (1.0 + gap)
+                if lb >= target:
+                    break
+        now = time.perf_counter()
+        g_now = ub / lb - 1.0 if lb > 0 else math.inf
+        if gap0 is None:
+            gap0 = g_now
+        if progress is not None:
+            frac = 1.0 if g_now <= gap else (
+                math.log(gap0 / g_now) / math.log(gap0 / gap) if gap > 0 and gap0 > gap and g_now < gap0 else 0.0)
+            progress(float(min(max(frac, 0.0), 1.0)), f"round {it}: length {ub:.1f} m, bound {lb:.1f} m, "
+                     f"gap {100 * g_now:.3f}%, {part.size} intervals")
+        if now >= deadline:
+            break
+        # prune and split
+        keep = through < target
+        if np.any(~keep):
+            floor = min(floor, float(np.min(through[~keep])))
+        on_path = np.zeros(part.size, dtype=bool)
+        on_path[part.offs[:-1] + path] = True
+        # ... and the intervals holding the tour's headings (grades the partition around it)
+        on_path[_locate(part, th)] = True
+        split = on_path | (through <= val + NEAR_TIE * (target - val))
+        old_offs = part.offs.copy()
+        part.rebuild(keep, split, n)
+        if part.size == 0:
+            break
+    stats = {"iterations": it, "intervals_final": int(part.size), "ub_from_bound": ub_from_bound,
+             "seeds_from_bound": seeds_tried,
+             "lb_m": lb, "ub_m": ub}
+    return lb, th, ub, stats
+
+
+__all__ = ["plan_optimal"]

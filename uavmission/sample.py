@@ -1,0 +1,290 @@
+"""Sampling a planned tour into waypoints that carry turn-radius hints.
+
+Straights are represented by their end points; each arc of angle theta is cut
+into k = ceil(theta / step) equal chords, where the angular step keeps the chord
+inside the tolerance: a chord spanning Delta on a circle of radius rho leaves
+the arc by its sagitta rho (1 - cos(Delta / 2)), so
+
+    step = 2 acos(1 - tolerance / rho)     (capped at pi, and at the profile's
+                                            max_arc_step when one is given)
+
+Every target is a waypoint (placed exactly on the target), in order. Each
+waypoint carries the hint of the segment that ends at it: the signed turn radius
+(+ clockwise, as in MAVLink's NAV_WAYPOINT param3 / loiter radii; - counter-
+clockwise; 0 on straights), the turn centre (NaN on straights), whether it is a
+target and which one.
+
+``max_items`` coarsens the arcs (a larger step, found by bisection; the count is
+monotone in the step) until the waypoints fit, then falls back to the targets
+alone, and raises :class:`MissionTooLargeError` when even those do not fit.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import InputError, MissionTooLargeError
+
+#: segments shorter than this (metres) are skipped: they add no geometry
+MIN_SEGMENT_M = 1e-6
+
+
+def _frozen(a, dtype=float) -> np.ndarray:
+    arr = np.array(a, dtype=dtype)
+    arr.setflags(write=False)
+    return arr
+
+
+def arc_step_rad(rho_m: float, tolerance_m: float, max_step_rad: float | None = None) -> float:
+    """Largest angular step whose chord stays within ``tolerance_m`` of an arc of radius ``rho_m``."""
+    ratio = float(tolerance_m) / float(rho_m)
+    step = math.pi if ratio >= 1.0 else min(math.pi, 2.0 * math.acos(1.0 - ratio))
+    if max_step_rad is not None:
+        step = min(step, float(max_step_rad))
+    return step
+
+
+def sagitta_m(rho_m: float, step_rad: float) -> float:
+    """How far a chord spanning ``step_rad`` on a circle of radius ``rho_m`` leaves the arc."""
+    return float(rho_m) * (1.0 - math.cos(0.5 * float(step_rad)))
+
+
+@dataclass(frozen=True, eq=False)
+class Waypoints:
+    """Waypoints sampled from a tour, in flying order (arrays of equal length m).
+
+    * ``x``, ``y``: local plane, metres (x east, y north); ``heading``: radians
+      CCW from east, the path heading there, wrapped to (-pi, pi].
+    * ``turn_radius``: signed radius (m) of the segment ending here: + clockwise
+      (right turn), - counter-clockwise, 0 on a straight.
+    * ``centre_x``, ``centre_y``: that turn's centre (NaN on straights).
+    * ``is_target``; ``target_index`` (the target's index in the input, -1 if
+      not a target; a closed tour ends on target 0 again).
+    * ``s``: distance along the tour (m) from its start.
+    * ``rho``: the planning radius; ``tolerance_m`` asked for; ``step_rad`` the
+      arc step used (None in targets-only mode); ``max_deviation_m`` the largest
+      distance the waypoint polyline can leave the planned path.
+    * ``warnings``: human-readable notes (tolerance relaxed to fit, ...).
+    """
+
+    x: np.ndarray
+    y: np.ndarray
+    heading: np.ndarray
+    turn_radius: np.ndarray
+    centre_x: np.ndarray
+    centre_y: np.ndarray
+    is_target: np.ndarray
+    target_index: np.ndarray
+    s: np.ndarray
+    rho: float
+    tolerance_m: float
+    step_rad: float | None
+    max_deviation_m: float
+    warnings: tuple[str, ...] = field(default=())
+
+    def __len__(self) -> int:
+        return len(self.x)
+
+    @property
+    def xy(self) -> np.ndarray:
+        """(m, 2) positions."""
+        return np.column_stack([self.x, self.y])
+
+    @property
+    def n_targets(self) -> int:
+        return int(np.count_nonzero(self.is_target))
+
+    @property
+    def clockwise(self) -> np.ndarray:
+        """True where the waypoint ends a clockwise (right) turn."""
+        return self.turn_radius > 0
+
+
+def _wrap(h: float) -> float:
+    w = math.atan2(math.sin(h), math.cos(h))
+    return math.pi if w == -math.pi else w
+
+
+class _Builder:
+    def __init__(self):
+        self.rows: list[tuple] = []
+
+    def add(self, x, y, h, r, cx, cy, target, s):
+        if self.rows:
+            px, py = self.rows[-1][0], self.rows[-1][1]
+            if math.hypot(x - px, y - py) < MIN_SEGMENT_M and not (target >= 0 and self.rows[-1][6] >= 0):
+                # the same place: keep one waypoint, the later hint and any target flag
+                prev = self.rows[-1]
+                keep_target = target if target >= 0 else prev[6]
+                self.rows[-1] = (x, y, h, r, cx, cy, keep_target, s)
+                return
+        self.rows.append((x, y, h, r, cx, cy, target, s))
+
+    def mark_target(self, x, y, target):
+        x0, y0, h, r, cx, cy, t, s = self.rows[-1]
+        if t >= 0 and t != target:  # the leg ended on the previous target: a separate waypoint
+            self.rows.append((float(x), float(y), h, r, cx, cy, target, s))
+            return
+        self.rows[-1] = (float(x), float(y), h, r, cx, cy, target, s)
+
+
+def _leg_targets(tour) -> list[int]:
+    """For each leg of the tour, the index of the target it ends at."""
+    n = len(tour.points)
+    ends = []
+    if tour.start_pose is not None:
+        ends.append(0)
+    ends.extend(range(1, n))
+    if tour.closed:
+        ends.append(0)
+    if len(ends) != len(tour.legs):
+        raise ValueError(f"tour has {len(tour.legs)} legs, expected {len(ends)} for {n} points"
+                         f"{' with a start pose' if tour.start_pose is not None else ''}"
+                         f"{' (closed)' if tour.closed else ''}")
+    return ends
+
+
+def _build(tour, step_rad: float | None, ends: list[int]) -> _Builder:
+    """Waypoints at angular step ``step_rad``; None: the targets alone."""
+    b = _Builder()
+    pts = np.asarray(tour.points, dtype=float)
+    s_total = 0.0
+    first = tour.legs[0]
+    if tour.start_pose is None:
+        q0 = first.q0
+        b.add(float(pts[0, 0]), float(pts[0, 1]), _wrap(float(q0[2])), 0.0, math.nan, math.nan, 0, 0.0)
+    for leg, end in zip(tour.legs, ends):
+        if step_rad is None:
+            s_total += leg.length
+            q1 = leg.q1
+            b.add(float(pts[end, 0]), float(pts[end, 1]), _wrap(float(q1[2])), 0.0, math.nan, math.nan,
+                  end, s_total)
+            continue
+        added = False
+        for seg in leg.segments:
+            length = seg.length_m
+            if length < MIN_SEGMENT_M:
+                continue
+            if seg.kind == "S":
+                e = seg.end
+                b.add(float(e[0]), float(e[1]), _wrap(float(e[2])), 0.0, math.nan, math.nan, -1,
+                      s_total + length)
+            else:
+                theta = length / seg.rho
+                k = max(1, int(math.ceil(theta / step_rad - 1e-9)))
+                c = seg.centre
+                signed = seg.rho if seg.kind == "R" else -seg.rho
+                for j in range(1, k + 1):
+                    p = seg.pose_at(length * j / k)
+                    b.add(float(p[0]), float(p[1]), _wrap(float(p[2])), signed, float(c[0]), float(c[1]),
+                          -1, s_total + length * j / k)
+            s_total += length
+            added = True
+        if not added:  # a zero-length leg (coincident points): the target itself
+            q1 = leg.q1
+            b.add(float(pts[end, 0]), float(pts[end, 1]), _wrap(float(q1[2])), 0.0, math.nan, math.nan,
+                  end, s_total)
+        b.mark_target(pts[end, 0], pts[end, 1], end)
+    return b
+
+
+def _chord_deviation(tour, ends) -> float:
+    """Largest distance of the planned path from the straight target-to-target chords."""
+    worst = 0.0
+    pts = np.asarray(tour.points, dtype=float)
+    for leg, end in zip(tour.legs, ends):
+        dense = leg.sample(max(tour.rho / 20.0, 0.5))[:, :2]
+        a = np.asarray(leg.q0[:2], dtype=float)
+        bpt = pts[end]
+        d = bpt - a
+        dd = float(d @ d)
+        if dd == 0.0:
+            dist = np.hypot(*(dense - a).T)
+        else:
+            t = np.clip(((dense - a) @ d) / dd, 0.0, 1.0)
+            dist = np.hypot(*(dense - (a + t[:, None] * d)).T)
+        worst = max(worst, float(dist.max()))
+    return worst
+
+
+def _to_waypoints(b: _Builder, tour, tolerance_m, step_rad, max_dev, warnings) -> Waypoints:
+    rows = b.rows
+    cols = list(zip(*rows))
+    tgt = np.array(cols[6], dtype=int)
+    return Waypoints(
+        x=_frozen(cols[0]), y=_frozen(cols[1]), heading=_frozen(cols[2]), turn_radius=_frozen(cols[3]),
+        centre_x=_frozen(cols[4]), centre_y=_frozen(cols[5]), is_target=_frozen(tgt >= 0, bool),
+        target_index=_frozen(tgt, int), s=_frozen(cols[7]), rho=float(tour.rho),
+        tolerance_m=float(tolerance_m), step_rad=step_rad, max_deviation_m=float(max_dev),
+        warnings=tuple(warnings))
+
+
+def sample_tour(tour, tolerance_m: float = 1.0, max_items: int | None = None,
+                max_step_rad: float | None = None) -> Waypoints:
+    """Waypoints along ``tour`` within ``tolerance_m`` of it, at most ``max_items`` of them.
+
+    tolerance_m: how far (m) the polyline through the waypoints may leave the path.
+    max_items: waypoint budget (None: unlimited); coarsens arcs, then targets only.
+    max_step_rad: cap on the arc step (a firmware preference; relaxed first to fit).
+    """
+    try:
+        tol = float(tolerance_m)
+    except (TypeError, ValueError):
+        raise InputError(f"tolerance must be a number, got {tolerance_m!r}") from None
+    if not math.isfinite(tol) or tol <= 0:
+        raise InputError(f"tolerance must be a finite number > 0 m, got {tolerance_m}")
+    if max_items is not None:
+        if int(max_items) != max_items or max_items < 1:
+            raise InputError(f"max items must be a whole number >= 1, got {max_items}")
+        max_items = int(max_items)
+    if not tour.legs:
+        raise InputError("the tour has no legs (need at least 2 targets)")
+    ends = _leg_targets(tour)
+    rho = float(tour.rho)
+    tol_step = arc_step_rad(rho, tol)
+    step = arc_step_rad(rho, tol, max_step_rad)
+    b = _build(tour, step, ends)
+    warnings: list[str] = []
+    if max_items is None or len(b.rows) <= max_items:
+        return _to_waypoints(b, tour, tol, step, sagitta_m(rho, step), warnings)
+
+    coarsest = _build(tour, math.pi, ends)
+    if len(coarsest.rows) <= max_items:
+        lo, hi = step, math.pi          # count(lo) > max_items >= count(hi)
+        best = coarsest
+        for _ in range(60):
+            if hi - lo < 1e-6:
+                break
+            mid = 0.5 * (lo + hi)
+            trial = _build(tour, mid, ends)
+            if len(trial.rows) <= max_items:
+                hi, best = mid, trial
+            else:
+                lo = mid
+        dev = sagitta_m(rho, hi)
+        if hi > tol_step * (1 + 1e-12):
+            warnings.append(f"arc sampling coarsened to {math.degrees(hi):.1f} deg steps to fit "
+                            f"{max_items} waypoints: the path may be left by up to {dev:.2f} m "
+                            f"(tolerance {tol:g} m)")
+        return _to_waypoints(best, tour, tol, hi, dev, warnings)
+
+    only = _build(tour, None, ends)
+    if len(only.rows) > max_items:
+        raise MissionTooLargeError(
+            f"the mission needs at least {len(only.rows)} waypoints (one per target) but only "
+            f"{max_items} fit; raise --max-items or split the targets")
+    dev = _chord_deviation(tour, ends)
+    warnings.append(f"only the {len(only.rows)} targets fit in {max_items} waypoints: the turns are "
+                    f"not sampled and the path may be left by up to {dev:.1f} m")
+    return _to_waypoints(only, tour, tol, None, dev, warnings)
+
+
+def min_waypoints(tour) -> int:
+    """The fewest waypoints a tour can be written with (its targets)."""
+    return len(_leg_targets(tour)) + (1 if tour.start_pose is None else 0)
+
+
+__all__ = ["Waypoints", "sample_tour", "arc_step_rad", "sagitta_m", "min_waypoints", "MIN_SEGMENT_M"]

@@ -1,0 +1,276 @@
+"""Scenario files: one TOML file says what to fly and what to expect.
+
+A scenario names the targets (inline or a targets file), the vehicle, the
+firmware, home, take-off and landing, how to plan, and the expectations a run
+is judged by. The format (every table but ``[targets]`` is optional; unknown
+tables or keys are refused so a typo never passes silently)::
+
+    [scenario]
+    name = "survey-line"                 # default: the file name
+    description = "..."
+    firmware = "ardupilot"               # ardupilot | px4 | generic
+
+    [targets]
+    points = [[47.401, 8.550], [47.402, 8.556, 120.0]]   # lat, lon[, alt_m rel. home]
+    names = ["T1", "T2"]                 # optional, one per point
+    # or: file = "targets/survey.csv"    # any targets file, relative to this file
+
+    [home]                               # planned home; default: the first target, 0 m
+    lat = 47.397742
+    lon = 8.545594
+    alt_amsl_m = 488.0
+
+    [vehicle]
+    radius_m = 80.0                      # explicit turn radius, used exactly ... or derived from
+    airspeed_mps = 22.0                  # cruise airspeed (also DO_CHANGE_SPEED)
+    bank_deg = 45.0                      # bank limit (default: the firmware's)
+    wind_mps = 0.0
+    l1_period_s = 15.0                   # ArduPlane NAVL1_PERIOD / NAVL1_DAMPING
+    l1_damping = 0.75
+    altitude_m = 100.0                   # mission altitude relative to home
+
+    [plan]
+    method = "optimal"                   # optimal | approx
+    tolerance_m = 1.0                    # waypoint polyline vs planned path
+    closed = false                       # return to the first target
+    start_heading_deg = 90.0             # compass degrees at the first / last target
+    end_heading_deg = 90.0
+    max_items = 700
+    lead_in_m = 400.0
+    time_budget_s = 10.0
+    gap = 0.001
+
+    [takeoff]
+    altitude_m = 60.0
+    pitch_deg = 15.0
+    heading_deg = 0.0                    # compass; default: towards the first waypoint
+
+    [landing]
+    end = "land"                         # rtl | loiter | land
+    heading_deg = 270.0                  # final approach, compass
+    approach_alt_m = 40.0
+    loiter_clockwise = true              # end = "loiter": direction of the final loiter
+
+    [expect]
+    max_miss_m = 5.0                     # every target passed within (when flown)
+    max_length_excess = 0.05             # flown / planned - 1 (when flown)
+    max_upload_s = 10.0                  # upload + verify wall time
+
+    [fly]
+    timeout_s = 1200.0                   # default: from the mission length and speed
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from ..mission import FIRMWARES, Home
+from ..targets import Targets
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - Python 3.10
+    import tomli as tomllib
+
+_TABLES: dict[str, dict[str, type | tuple]] = {
+    "scenario": {"name": str, "description": str, "firmware": str},
+    "targets": {"points": list, "names": list, "file": str},
+    "home": {"lat": (int, float), "lon": (int, float), "alt_amsl_m": (int, float)},
+    "vehicle": {"radius_m": (int, float), "airspeed_mps": (int, float), "bank_deg": (int, float),
+                "wind_mps": (int, float), "l1_period_s": (int, float), "l1_damping": (int, float),
+                "altitude_m": (int, float)},
+    "plan": {"method": str, "tolerance_m": (int, float), "closed": bool, "start_heading_deg": (int, float),
+             "end_heading_deg": (int, float), "max_items": int, "lead_in_m": (int, float),
+             "time_budget_s": (int, float), "gap": (int, float)},
+    "takeoff": {"altitude_m": (int, float), "pitch_deg": (int, float), "heading_deg": (int, float)},
+    "landing": {"end": str, "heading_deg": (int, float), "approach_alt_m": (int, float),
+                "loiter_clockwise": bool},
+    "expect": {"max_miss_m": (int, float), "max_length_excess": (int, float), "max_upload_s": (int, float)},
+    "fly": {"timeout_s": (int, float)},
+}
+
+
+@dataclass(frozen=True)
+class Expectations:
+    """What a run must show; None: not checked."""
+
+    max_miss_m: float | None = None
+    max_length_excess: float | None = None
+    max_upload_s: float | None = None
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A parsed scenario file (see the module docstring for the format)."""
+
+    name: str
+    source: str
+    targets: Targets
+    firmware: str = "ardupilot"
+    description: str = ""
+    home: Home | None = None
+    vehicle: dict = field(default_factory=dict)
+    plan: dict = field(default_factory=dict)
+    takeoff: dict = field(default_factory=dict)
+    landing: dict = field(default_factory=dict)
+    expect: Expectations = Expectations()
+    fly_timeout_s: float | None = None
+
+    def plan_kwargs(self) -> dict:
+        """Keyword arguments for :func:`uavmission.pipeline.plan_mission`."""
+        from ..geo import compass_deg_to_heading_rad as h
+
+        v, p, t, lnd = self.vehicle, self.plan, self.takeoff, self.landing
+        kw = dict(firmware=self.firmware,
+                  radius_m=v.get("radius_m"), airspeed_mps=v.get("airspeed_mps"), bank_deg=v.get("bank_deg"),
+                  wind_mps=v.get("wind_mps", 0.0), l1_period_s=v.get("l1_period_s"),
+                  l1_damping=v.get("l1_damping"), altitude_m=v.get("altitude_m", 100.0),
+                  method=p.get("method", "optimal"), tolerance_m=p.get("tolerance_m", 1.0),
+                  closed=p.get("closed", False), max_items=p.get("max_items"), lead_in_m=p.get("lead_in_m"),
+                  time_budget_s=p.get("time_budget_s", 10.0), gap=p.get("gap", 1e-3),
+                  takeoff_alt_m=t.get("altitude_m"), takeoff_pitch_deg=t.get("pitch_deg", 15.0),
+                  end=lnd.get("end", "rtl"), land_approach_alt_m=lnd.get("approach_alt_m", 40.0),
+                  loiter_clockwise=lnd.get("loiter_clockwise"), home=self.home)
+        for key, src, table in (("start_heading_rad", p, "start_heading_deg"),
+                                ("end_heading_rad", p, "end_heading_deg"),
+                                ("takeoff_heading_rad", t, "heading_deg"),
+                                ("land_heading_rad", lnd, "heading_deg")):
+            if table in src:
+                kw[key] = float(h(src[table]))
+        return kw
+
+
+def _where(path: Path, table: str, key: str | None = None) -> str:
+    return f"{path}: [{table}]" + (f" {key}" if key else "")
+
+
+def _check_types(path: Path, doc: dict) -> None:
+    for table, value in doc.items():
+        if table not in _TABLES:
+            raise InputError(f"{path}: unknown table [{table}]; expected one of "
+                             + ", ".join(f"[{t}]" for t in _TABLES))
+        if not isinstance(value, dict):
+            raise InputError(f"{path}: {table} must be a table ([{table}]), got a {type(value).__name__}")
+        for key, v in value.items():
+            want = _TABLES[table].get(key)
+            if want is None:
+                raise InputError(f"{_where(path, table, key)}: unknown key; expected one of "
+                                 + ", ".join(_TABLES[table]))
+            ok = isinstance(v, want) and not (isinstance(v, bool) and want is not bool and bool not in
+                                                (want if isinstance(want, tuple) else (want,)))
+            if not ok:
+                names = "/".join(t.__name__ for t in (want if isinstance(want, tuple) else (want,)))
+                raise InputError(f"{_where(path, table, key)}: expected {names}, got {v!r}")
+            if isinstance(v, float) and not math.isfinite(v):
+                raise InputError(f"{_where(path, table, key)}: {v} is not a finite number")
+
+
+def _positive(path: Path, table: str, d: dict, key: str, allow_zero: bool = False) -> None:
+    if key in d and not (d[key] > 0 or (allow_zero and d[key] == 0)):
+        raise InputError(f"{_where(path, table, key)}: must be {'>= 0' if allow_zero else '> 0'}, got {d[key]}")
+
+
+def _inline_targets(path: Path, tbl: dict) -> Targets:
+    pts = tbl["points"]
+    names = tbl.get("names", [])
+    lat, lon, alt, locs = [], [], [], []
+    for i, p in enumerate(pts):
+        where = f"{_where(path, 'targets', 'points')}[{i}]"
+        if not isinstance(p, list) or len(p) not in (2, 3) or not all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) for v in p):
+            raise InputError(f"{where}: expected [lat, lon] or [lat, lon, alt_m] numbers, got {p!r}")
+        la, lo = float(p[0]), float(p[1])
+        if not (math.isfinite(la) and math.isfinite(lo)) or abs(la) > 90 or abs(lo) > 180:
+            raise InputError(f"{where}: latitude {p[0]} / longitude {p[1]} out of range")
+        lat.append(la)
+        lon.append(lo)
+        alt.append(float(p[2]) if len(p) == 3 else math.nan)
+        locs.append(f"[targets] points[{i}]")
+    if names and (len(names) != len(pts) or not all(isinstance(n, str) for n in names)):
+        raise InputError(f"{_where(path, 'targets', 'names')}: expected {len(pts)} strings, one per point")
+    return Targets(np.array(lat), np.array(lon), np.array(alt), tuple(names), str(path), tuple(locs))
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Parse and check a scenario file; InputError naming the file, table and key on any problem."""
+    p = Path(path)
+    try:
+        raw = p.read_bytes()
+    except FileNotFoundError:
+        raise InputError(f"{p}: no such scenario file") from None
+    except OSError as exc:
+        raise InputError(f"{p}: cannot read: {exc.strerror or exc}") from None
+    try:
+        doc = tomllib.loads(raw.decode("utf-8-sig"))
+    except UnicodeDecodeError as exc:
+        raise InputError(f"{p}: not UTF-8 text (offset {exc.start})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{p}: not valid TOML: {exc}") from None
+    _check_types(p, doc)
+    sc = doc.get("scenario", {})
+    firmware = sc.get("firmware", "ardupilot")
+    if firmware not in FIRMWARES:
+        raise InputError(f"{_where(p, 'scenario', 'firmware')}: {firmware!r}; expected one of {', '.join(FIRMWARES)}")
+
+    tt = doc.get("targets")
+    if not tt or ("points" in tt) == ("file" in tt):
+        raise InputError(f"{p}: [targets] needs exactly one of points = [[lat, lon], ...] or file = \"PATH\"")
+    if "file" in tt:
+        if "names" in tt:
+            raise InputError(f"{_where(p, 'targets', 'names')}: names go with points, not with a file")
+        tfile = (p.parent / tt["file"]) if not Path(tt["file"]).is_absolute() else Path(tt["file"])
+        from ..formats import read_targets
+        targets = read_targets(tfile)
+    else:
+        targets = _inline_targets(p, tt)
+    if len(targets) < 2:
+        raise InputError(f"{p}: [targets] has {len(targets)} target(s); a scenario needs at least 2")
+
+    home = None
+    if "home" in doc:
+        h = doc["home"]
+        if "lat" not in h or "lon" not in h:
+            raise InputError(f"{p}: [home] needs lat and lon")
+        if abs(h["lat"]) > 90 or abs(h["lon"]) > 180:
+            raise InputError(f"{p}: [home] lat {h['lat']} / lon {h['lon']} out of range")
+        home = Home(float(h["lat"]), float(h["lon"]), float(h.get("alt_amsl_m", 0.0)))
+
+    vehicle = dict(doc.get("vehicle", {}))
+    if "radius_m" not in vehicle and "airspeed_mps" not in vehicle:
+        raise InputError(f"{p}: [vehicle] needs radius_m or airspeed_mps")
+    for key in ("radius_m", "airspeed_mps", "bank_deg", "l1_period_s", "l1_damping", "altitude_m"):
+        _positive(p, "vehicle", vehicle, key)
+    _positive(p, "vehicle", vehicle, "wind_mps", allow_zero=True)
+    plan = dict(doc.get("plan", {}))
+    if plan.get("method", "optimal") not in ("optimal", "approx"):
+        raise InputError(f"{_where(p, 'plan', 'method')}: {plan['method']!r}; expected optimal or approx")
+    for key in ("tolerance_m", "max_items", "time_budget_s", "gap"):
+        _positive(p, "plan", plan, key)
+    _positive(p, "plan", plan, "lead_in_m", allow_zero=True)
+    takeoff = dict(doc.get("takeoff", {}))
+    _positive(p, "takeoff", takeoff, "altitude_m")
+    landing = dict(doc.get("landing", {}))
+    if landing.get("end", "rtl") not in ("rtl", "loiter", "land"):
+        raise InputError(f"{_where(p, 'landing', 'end')}: {landing['end']!r}; expected rtl, loiter or land")
+    if landing.get("end") == "land" and home is None:
+        raise InputError(f"{p}: [landing] end = \"land\" needs a [home] (the runway) to land at")
+    _positive(p, "landing", landing, "approach_alt_m")
+    ex = doc.get("expect", {})
+    for key in ex:
+        _positive(p, "expect", ex, key, allow_zero=True)
+    fly = doc.get("fly", {})
+    _positive(p, "fly", fly, "timeout_s")
+    return Scenario(name=sc.get("name", p.stem), source=str(p), targets=targets, firmware=firmware,
+                    description=sc.get("description", ""), home=home, vehicle=vehicle, plan=plan,
+                    takeoff=takeoff, landing=landing,
+                    expect=Expectations(**{k: float(v) for k, v in ex.items()}),
+                    fly_timeout_s=float(fly["timeout_s"]) if "timeout_s" in fly else None)
+
+
+__all__ = ["Scenario", "Expectations", "load_scenario"]

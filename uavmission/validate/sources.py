@@ -1,0 +1,126 @@
+"""Reading the file to validate: .plan, WPL (.waypoints/.txt), or a .tlog.
+
+The format is chosen by content first (a JSON object, a ``QGC WPL`` header, a
+binary tlog), then by extension. Unreadable input raises ``InputError``
+(exit 2) with one line naming the file; everything else gives a Mission plus
+structural findings.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from ..errors import InputError
+from ..mavlink import mavlink
+from ..mission import Mission
+from .findings import Finding, info
+from .structure import decode_text, read_plan_text, read_wpl_text
+
+MAX_BYTES = 64 * 1024 * 1024
+
+
+def load_mission_file(path: str | os.PathLike) -> tuple[Mission, list[Finding], list[str]]:
+    """(mission, structural findings, notes) for a mission or log file."""
+    p = Path(path)
+    src = str(p)
+    if not p.exists():
+        raise InputError(f"{src}: no such file")
+    if p.is_dir():
+        raise InputError(f"{src}: is a folder, not a mission file")
+    try:
+        size = p.stat().st_size
+        if size > MAX_BYTES:
+            raise InputError(f"{src}: {size} bytes is too large for a mission file")
+        data = p.read_bytes()
+    except OSError as exc:
+        raise InputError(f"{src}: cannot read ({exc.strerror or exc})") from None
+    return load_mission_bytes(data, src, suffix=p.suffix.lower(), path=p)
+
+
+def load_mission_bytes(data: bytes, source: str, suffix: str = "", path: Path | None = None
+                       ) -> tuple[Mission, list[Finding], list[str]]:
+    if not data.strip():
+        raise InputError(f"{source}: empty file")
+    head = data.lstrip()[:16]
+    if suffix == ".tlog" or (not head.startswith((b"{", b"[", b"QGC", b"\xef\xbb\xbf")) and _looks_binary(data)):
+        if data[:4] == b"\x0a\x0d\x0d\x0a":
+            raise InputError(f"{source}: a pcapng packet capture, not a mission file or tlog")
+        if path is None:
+            raise InputError(f"{source}: binary data, not a mission file")
+        return _load_tlog(path, source)
+    text = decode_text(data, source)
+    stripped = text.lstrip()
+    if stripped.startswith(("{", "[")) or suffix == ".plan":
+        m, f = read_plan_text(text, source)
+        return m, f, []
+    if stripped.startswith("QGC WPL") or suffix in (".waypoints", ".txt", ".wpl", ".mission"):
+        m, f = read_wpl_text(text, source)
+        return m, f, []
+    raise InputError(f"{source}: not a QGC .plan, WPL or .tlog file (it starts with {stripped[:20]!r})")
+
+
+def _looks_binary(data: bytes) -> bool:
+    sample = data[:512]
+    return b"\x00" in sample or sum(b < 9 or 13 < b < 32 for b in sample) > len(sample) // 20
+
+
+def _load_tlog(path: Path, source: str) -> tuple[Mission, list[Finding], list[str]]:
+    from ..formats.tlog import mission_transfers
+    try:
+        transfers = mission_transfers(path)
+    except InputError:
+        raise
+    except Exception as exc:  # noqa: BLE001 -- pymavlink on garbage: unreadable, one line
+        raise InputError(f"{source}: not a readable tlog ({type(exc).__name__}: {exc})") from None
+    missions = [t for t in transfers if t.mission_type == mavlink.MAV_MISSION_TYPE_MISSION]
+    if not missions:
+        raise InputError(f"{source}: no mission transfer in the log (no MISSION_COUNT with its items)")
+    complete = [t for t in missions if t.complete]
+    if not complete:
+        t = missions[-1]
+        raise InputError(f"{source}: no complete mission transfer in the log; the last one "
+                         f"({t.direction} of {t.count} items from {t.sender[0]}/{t.sender[1]}) has "
+                         f"{len(t.items)} of its items and {t.result_name}")
+    t = complete[-1]
+    k = missions.index(t) + 1
+    fences = [x for x in transfers if x.mission_type == mavlink.MAV_MISSION_TYPE_FENCE and x.complete
+              and x.t_start_us <= t.t_end_us]
+    rallies = [x for x in transfers if x.mission_type == mavlink.MAV_MISSION_TYPE_RALLY and x.complete
+               and x.t_start_us <= t.t_end_us]
+    note = (f"mission transfer {k} of {len(missions)} in the log: {t.direction} of {t.count} items "
+            f"from system {t.sender[0]} component {t.sender[1]} to system {t.receiver[0]} component "
+            f"{t.receiver[1]}, {t.result_name}")
+    firmware = _tlog_firmware(path, t)
+    home = None
+    items = t.items
+    m = Mission(items=tuple(items), firmware=firmware, home=home,
+                fence=fences[-1].items if fences else (), rally=rallies[-1].items if rallies else (),
+                meta={"format": "tlog", "home_item": firmware == "ardupilot", "transfer": k})
+    if firmware == "ardupilot" and items and items[0].frame in (mavlink.MAV_FRAME_GLOBAL, mavlink.MAV_FRAME_GLOBAL_INT):
+        from ..mission import Home
+        h = items[0]
+        if h.x or h.y:
+            m = Mission(items=m.items, firmware=m.firmware, home=Home(h.lat_deg, h.lon_deg, h.z), fence=m.fence,
+                        rally=m.rally, meta=m.meta)
+    return m, [info(None, "tlog-transfer", note)], [note]
+
+
+def _tlog_firmware(path: Path, transfer) -> str:
+    """The vehicle's autopilot from its HEARTBEAT (ArduPilot when unknown but item 0 looks like home)."""
+    from ..formats.tlog import read_tlog
+    vehicle = transfer.vehicle
+    try:
+        for _, msg in read_tlog(path):
+            if msg.get_type() == "HEARTBEAT" and (msg.get_srcSystem(), msg.get_srcComponent()) == vehicle:
+                if msg.autopilot == mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA:
+                    return "ardupilot"
+                if msg.autopilot == mavlink.MAV_AUTOPILOT_PX4:
+                    return "px4"
+                return "generic"
+    except Exception:  # noqa: BLE001
+        pass
+    return "ardupilot"
+
+
+__all__ = ["load_mission_file", "load_mission_bytes"]
