@@ -392,3 +392,18 @@ def test_read_wpl_real_files_match_mavsdk_and_pymavlink(importers, name):
         w = loader.wp(k)
         assert (w.command, w.frame, round(w.x * 1e7), round(w.y * 1e7), w.current) == \
             (o.command, o.frame, o.x, o.y, o.current)
+
+
+# ------------------------------------------------------- a mission the planner really makes
+
+@pytest.mark.parametrize("firmware, autopilot", [("ardupilot", "ardupilot"), ("ardupilot", "px4"), ("px4", "px4")])
+def test_planned_mission_imported_by_mavsdk_and_pymavlink(importers, firmware, autopilot, tmp_path):
+    from conftest import FIXTURES
+    from uavmission.formats import read_targets
+    from uavmission.pipeline import plan_mission
+
+    pm = plan_mission(read_targets(FIXTURES / "formats" / "targets.csv"), airspeed_mps=22, firmware=firmware,
+                      method="approx")
+    assert pm.mission.home is not None and len(pm.mission.items) > 20
+    check_plan_import(importers[autopilot], pm.mission, autopilot)
+    check_wpl_readers(importers, pm.mission, tmp_path)

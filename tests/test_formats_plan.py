@@ -13,7 +13,6 @@ import pytest
 from conftest import FIXTURES
 from uavmission.errors import InputError
 from uavmission.formats import FormatProblem, read_mission, read_plan, write_mission, write_plan
-from uavmission.mavlink import mavlink as M
 from uavmission.mission import FENCE, RALLY, Home, Mission, MissionItem
 
 F = FIXTURES / "formats"
@@ -106,6 +105,16 @@ def test_recoverable_problems_are_reported_not_raised():
     assert math.isnan(m.items[1].param4) and math.isnan(m.items[1].z) and m.items[1].param1 == 0
     assert math.isnan(m.items[3].param2) and m.items[4].autocontinue == 1
     assert m.items[5].command == 31999 and m.items[0].frame == 77
+
+
+def test_nan_and_infinity_literals_are_problems():
+    text = json.dumps(_doc()).replace('"params": [15, 0, 0, null', '"params": [15, 0, Infinity, NaN', 1)
+    assert "Infinity" in text
+    with pytest.raises(InputError, match="holds Infinity, which is not JSON"):
+        read_plan(text)
+    m, problems = read_plan(text, strict=False)
+    assert sorted(p.code for p in problems) == ["json-constant", "json-constant", "out-of-range"]
+    assert math.isinf(m.items[0].param3) and math.isnan(m.items[0].param4)
 
 
 def test_altitude_trio_rules():

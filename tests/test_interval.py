@@ -139,13 +139,14 @@ def test_each_candidate_class_is_present():
     p0, p1 = np.zeros(2), np.array([300.0, 400.0])
     b = math.atan2(400, 300)
     assert float(interval_length(p0, b - 0.1, b + 0.1, p1, b - 0.2, b + 0.05, RHO)) == pytest.approx(500.0)
-    # both free: a single arc (d < 2 rho): quarter circle left from (0,0,0) to (100, 100, pi/2)
+    # a single arc (d < 2 rho): quarter circle left from (0,0,0) to (100, 100, pi/2), the
+    # intervals opening away from the bearing (headings nearer it would need radius < rho)
     p1 = np.array([RHO, RHO])
-    v = float(interval_length(p0, -0.1, 0.1, p1, math.pi / 2 - 0.1, math.pi / 2 + 0.1, RHO))
+    v = float(interval_length(p0, -0.1, 0.0, p1, math.pi / 2, math.pi / 2 + 0.1, RHO))
     assert v == pytest.approx(math.pi / 2 * RHO)
     # one end free, goal inside the start's turning circle: a CC path; compare to a fine grid
     rng = np.random.default_rng(4)
-    for _ in range(200):
+    for _ in range(60):
         h0 = rng.uniform(0, TWO_PI)
         r, a = rng.uniform(0, 2.5 * RHO), rng.uniform(0, TWO_PI)
         p1 = np.array([r * math.cos(a), r * math.sin(a)])

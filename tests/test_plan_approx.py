@@ -302,3 +302,88 @@ def test_bound_and_ratio_on_paper_instances():
     for pts in instances("paper", 15, 10, seed=9):
         tour = plan_tour(pts, RHO, method="approx", intervals=16)
         assert 1.0 - 1e-9 <= tour.length / tour.lower_bound < 1 + math.pi / 3
+
+
+# ---------------------------------------------------------------- instance generators, bench paper
+def test_paper_generator_follows_the_paper():
+    for n in (12, 30):
+        batch = instances("paper", n, 20, seed=3)
+        for pts in batch:
+            assert pts.shape == (n, 2)
+            assert pts.min() >= 0.0 and pts.max() <= 1000.0
+            assert np.hypot(*np.diff(pts, axis=0).T).min() >= 2 * RHO
+        # reproducible, and instance j does not depend on how many are drawn
+        again = instances("paper", n, 5, seed=3)
+        assert all(np.array_equal(a, b) for a, b in zip(batch, again))
+        assert not np.array_equal(batch[0], instances("paper", n, 1, seed=4)[0])
+
+
+def test_close_generator_spacing():
+    d = np.concatenate([np.hypot(*np.diff(p, axis=0).T) for p in instances("close", 25, 20, seed=1)])
+    assert d.min() >= 0.5 * RHO - 1e-9 and d.max() <= 3 * RHO + 1e-9
+    assert (d < 2 * RHO).mean() > 0.3  # many pairs the paper's guarantee does not cover
+    with pytest.raises(ValueError, match="unknown instance family"):
+        instances("bogus", 3, 1)
+
+
+def test_bench_paper_command(tmp_path, capsys):
+    import json
+
+    from uavmission.cli import main
+
+    out = tmp_path / "paper.json"
+    assert main(["bench", "paper", "--instances", "3", "--sizes", "6,9", "--intervals", "8",
+                 "--json", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "max UB/LB" in text and "2.047" in text
+    doc = json.loads(out.read_text())
+    assert [r["n"] for r in doc["rows"]] == [6, 9]
+    for row in doc["rows"]:
+        pts_list = instances("paper", row["n"], 3, seed=0)
+        for pts, ratio, length in zip(pts_list, row["ratios"], row["lengths_m"]):
+            tour = plan_approx(pts, RHO, intervals=8)
+            assert length == pytest.approx(tour.length, rel=1e-12)
+            assert ratio == pytest.approx(tour.length / tour.lower_bound, rel=1e-12)
+            assert ratio >= 1.0
+        assert row["max_ratio"] == pytest.approx(max(row["ratios"]))
+    assert main(["bench", "paper", "--instances", "0"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--instances" in err
+    missing = tmp_path / "no" / "such" / "out.json"
+    assert main(["bench", "paper", "--instances", "1", "--sizes", "6", "--json", str(missing)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "does not exist" in err and not missing.exists()
+
+
+def test_derivative_used_by_the_bisection_matches_finite_differences():
+    # D1' + D2' = -d12 sin psi + d23 sin phi = rho (cos a1 - cos a2) on the open bracket
+    from uavmission.plan.approx import _srs_eval
+
+    rng = np.random.default_rng(12)
+    checked = 0
+    for _ in range(300):
+        x1, y1 = rng.uniform(-700, 700), -rng.uniform(1, 700)
+        d23 = rng.uniform(2, 7) * RHO
+        if math.hypot(x1, y1) < 2 * RHO:
+            continue
+        beta = math.atan2(-y1, -x1)
+        if beta < 0.05:
+            continue
+        th = rng.uniform(0.02, beta - 0.02)
+        l1, a1, l2, a2, _, _ = _srs_eval(x1, y1, d23, RHO, th)
+        p1, p2, p3 = np.array([x1, y1]), np.zeros(2), np.array([d23, 0.0])
+        assert l1 == pytest.approx(float(sc_len(p1, p2, th, -1)[0]), rel=1e-9)
+        assert l2 == pytest.approx(float(cs_len(p2, th, p3, -1)[0]), rel=1e-9)
+        h = 1e-6
+        fd = (sc_len(p1, p2, th + h, -1)[0] + cs_len(p2, th + h, p3, -1)[0]
+              - sc_len(p1, p2, th - h, -1)[0] - cs_len(p2, th - h, p3, -1)[0]) / (2 * h)
+        assert float(fd) == pytest.approx(RHO * (math.cos(a1) - math.cos(a2)), abs=1e-4)
+        checked += 1
+    assert checked > 200
+
+
+def test_progress_is_reported():
+    calls = []
+    plan_tour(paper_instance(9, np.random.default_rng(0)), RHO, method="approx",
+              progress=lambda f, msg: calls.append((f, msg)))
+    assert calls and calls[-1][0] == 1.0 and all(0 <= f <= 1 for f, _ in calls)

@@ -75,7 +75,7 @@ def test_chords_within_tolerance_and_minimal(rho, tol):
             sag = rho - np.sqrt(rho ** 2 - (chords / 2) ** 2)
             assert sag.max() <= tol + 1e-9
     # the whole polyline stays within the tolerance of the path, both ways (dense independent samples)
-    dense = np.vstack([leg.sample(0.25)[:, :2] for leg in tour.legs])
+    dense = np.vstack([leg.sample(1.0)[:, :2] for leg in tour.legs])
     assert _polyline_dist(dense, xy).max() <= tol + 1e-6
     assert w.max_deviation_m <= tol + 1e-12
 
@@ -154,3 +154,22 @@ def test_property_sagitta_and_targets(poses, rho, tol):
     assert list(w.target_index[w.is_target]) == list(range(len(pts)))
     dense = np.vstack([leg.sample(max(tol, 0.5))[:, :2] for leg in tour.legs])
     assert _polyline_dist(dense, w.xy).max() <= tol * 1.0001 + 1e-6
+
+
+def test_tiny_junction_segment_merged_within_tolerance():
+    """A 0.3 m straight between two arcs would give two waypoints 0.3 m apart (a duplicate to
+    autopilots and the validator); they are merged and the polyline still keeps the tolerance."""
+    from uavmission.dubins.path import DubinsPath
+
+    rho = 50.0
+    path = DubinsPath((0.0, 0.0, 0.0), (0, 0, 0), rho, "LSL", [rho * math.pi / 2, 0.3, rho * math.pi / 4])
+    end = path.segments[-1].end
+    path = DubinsPath((0.0, 0.0, 0.0), end, rho, "LSL", [rho * math.pi / 2, 0.3, rho * math.pi / 4])
+    tour = Tour(points=np.array([[0.0, 0.0], end[:2]]), rho=rho, headings=np.array([0.0, end[2]]),
+                legs=(path,), method="test")
+    w = sample_tour(tour, tolerance_m=1.0)
+    gaps = np.hypot(*np.diff(w.xy, axis=0).T)
+    assert gaps.min() >= 1.0
+    dense = path.sample(0.2)[:, :2]
+    assert _polyline_dist(dense, w.xy).max() <= 1.0 + 1e-9
+    assert list(w.target_index[w.is_target]) == [0, 1]

@@ -35,10 +35,11 @@ def test_l1_limit_hand_values_and_saturation():
 def test_ardupilot_defaults_from_airspeed_alone():
     v = VehicleModel.from_options("ardupilot", airspeed_mps=22.0)
     assert (v.bank_deg, v.l1_period_s, v.l1_damping) == (45.0, 17.0, 0.75)
-    # bank radius 49.3542 dominates the L1 limit 0.75*17*22/pi/2.25 = 39.685; margin 4 zeta^2 = 2.25
-    assert v.l1_radius_m == pytest.approx(39.685, abs=1e-3)
+    # bank radius 49.3542 dominates the L1 limit 0.75*17*22/pi/2.25 = 89.2859/2.25 = 39.6826; margin 2.25
+    assert v.l1_radius_m == pytest.approx(39.6826, abs=1e-3)
     assert v.limiting == "bank"
-    assert v.turn_radius_m == pytest.approx(2.25 * 49.3542, abs=1e-2)
+    # 2.25 * 49.3542 = 111.047, rounded up to whole metres (Plane stores param2/loiter radii so)
+    assert v.turn_radius_m == 112.0
 
 
 def test_recorded_sitl_parameters_give_the_flown_radius():
@@ -46,8 +47,9 @@ def test_recorded_sitl_parameters_give_the_flown_radius():
     v = VehicleModel.from_options("ardupilot", airspeed_mps=22.0, bank_deg=65.0, l1_period_s=15.0,
                                   l1_damping=0.75)
     assert v.limiting == "L1"
-    # margin 2.25 on the L1 limit puts rho at the L1 distance, next to the 80 m plan that flew within 4.2 m
-    assert v.turn_radius_m == pytest.approx(78.7817, abs=1e-3)
+    # margin 2.25 on the L1 limit puts rho at the L1 distance 78.78, rounded up: 79 m, next to the
+    # 80 m plan that flew within 4.2 m
+    assert v.turn_radius_m == 79.0
     assert v.min_turn_radius_m == pytest.approx(35.0141, abs=1e-3)
 
 
@@ -59,6 +61,7 @@ def test_explicit_radius_is_exact_everywhere():
 
 def test_px4_and_generic_use_bank_only():
     v = VehicleModel.from_options("px4", airspeed_mps=20.0)
+    assert v.bank_deg == 50.0
     assert v.l1_radius_m is None
     assert v.turn_radius_m == pytest.approx(1.2 * 400 / (9.80665 * math.tan(math.radians(50))), rel=1e-9)
     g = VehicleModel.from_options("generic", airspeed_mps=20.0, bank_deg=30.0)

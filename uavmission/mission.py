@@ -264,13 +264,17 @@ def build(waypoints, frame, vehicle, options: MissionOptions | None = None, *,
 
     items: list[MissionItem] = []
 
-    def add(command, lat_deg=0.0, lon_deg=0.0, alt=0.0, frame_=GRA, params=(0.0, 0.0, 0.0, 0.0), current=0):
+    first_real = 1 if fw == "ardupilot" else 0
+
+    def add(command, lat_deg=0.0, lon_deg=0.0, alt=0.0, frame_=GRA, params=(0.0, 0.0, 0.0, 0.0)):
+        # current = 1 on the first item after ArduPilot's home (what QGC/MAVSDK importers set)
+        current = int(len(items) == first_real)
         items.append(MissionItem.at(len(items), command, lat_deg, lon_deg, alt, frame=frame_,
                                     params=params, current=current))
 
     if fw == "ardupilot":
         add(C.MAV_CMD_NAV_WAYPOINT, home.lat_deg, home.lon_deg, home.alt_amsl_m,
-            frame_=mavlink.MAV_FRAME_GLOBAL, current=1)
+            frame_=mavlink.MAV_FRAME_GLOBAL)
 
     # lead-in: straight, ending at the first waypoint on its heading
     h0 = float(waypoints.heading[0])

@@ -30,6 +30,10 @@ from .errors import InputError, MissionTooLargeError
 
 #: segments shorter than this (metres) are skipped: they add no geometry
 MIN_SEGMENT_M = 1e-6
+#: consecutive waypoints closer than this (metres) are merged where the merged chord still
+#: stays within the tolerance (a tiny Dubins segment at a junction; autopilots and the
+#: validator treat such pairs as duplicates)
+MERGE_M = 1.0
 
 
 def _frozen(a, dtype=float) -> np.ndarray:
@@ -147,9 +151,10 @@ def _leg_targets(tour) -> list[int]:
     return ends
 
 
-def _build(tour, step_rad: float | None, ends: list[int]) -> _Builder:
+def _build(tour, step_rad: float | None, ends: list[int], tolerance_m: float | None = None) -> _Builder:
     """Waypoints at angular step ``step_rad``; None: the targets alone."""
     b = _Builder()
+    b.tolerance = tolerance_m
     pts = np.asarray(tour.points, dtype=float)
     s_total = 0.0
     first = tour.legs[0]
@@ -188,7 +193,57 @@ def _build(tour, step_rad: float | None, ends: list[int]) -> _Builder:
             b.add(float(pts[end, 0]), float(pts[end, 1]), _wrap(float(q1[2])), 0.0, math.nan, math.nan,
                   end, s_total)
         b.mark_target(pts[end, 0], pts[end, 1], end)
+    if step_rad is not None:
+        _merge_close(b, tour)
     return b
+
+
+def _tour_pose(tour, s: float):
+    """Pose at distance ``s`` along the whole tour."""
+    off = 0.0
+    for leg in tour.legs:
+        if s <= off + leg.length or leg is tour.legs[-1]:
+            return leg.pose_at(s - off)
+        off += leg.length
+    return tour.legs[-1].q1  # pragma: no cover
+
+
+def _chord_ok(tour, a, b, tol: float) -> bool:
+    """Does the chord between rows a and b stay within ``tol`` of the path between them?"""
+    pa, pb = np.array(a[:2]), np.array(b[:2])
+    d = pb - pa
+    dd = float(d @ d)
+    for s in np.linspace(a[7], b[7], 33)[1:-1]:
+        p = np.asarray(_tour_pose(tour, float(s))[:2], dtype=float)
+        t = 0.0 if dd == 0 else min(max(float((p - pa) @ d) / dd, 0.0), 1.0)
+        if float(np.hypot(*(p - (pa + t * d)))) > tol:
+            return False
+    return True
+
+
+def _merge_close(b: _Builder, tour) -> None:
+    """Drop a non-target waypoint closer than MERGE_M to its successor (or predecessor) when
+    the chord that replaces the pair stays within the sampling tolerance."""
+    tol = getattr(b, "tolerance", None)
+    if tol is None:
+        return
+    rows = b.rows
+    i = 1
+    while i < len(rows):
+        a, c = rows[i - 1], rows[i]
+        if math.hypot(c[0] - a[0], c[1] - a[1]) >= MERGE_M:
+            i += 1
+            continue
+        if a[6] < 0 and i >= 2 and _chord_ok(tour, rows[i - 2], c, tol):
+            # drop a; c takes a's hint when a ended a turn (the new chord is mostly that turn)
+            if a[3] != 0.0 and c[3] == 0.0:
+                rows[i] = (c[0], c[1], c[2], a[3], a[4], a[5], c[6], c[7])
+            del rows[i - 1]
+            continue
+        if c[6] < 0 and i + 1 < len(rows) and _chord_ok(tour, a, rows[i + 1], tol):
+            del rows[i]
+            continue
+        i += 1
 
 
 def _chord_deviation(tour, ends) -> float:
@@ -246,12 +301,12 @@ def sample_tour(tour, tolerance_m: float = 1.0, max_items: int | None = None,
     rho = float(tour.rho)
     tol_step = arc_step_rad(rho, tol)
     step = arc_step_rad(rho, tol, max_step_rad)
-    b = _build(tour, step, ends)
+    b = _build(tour, step, ends, tol)
     warnings: list[str] = []
     if max_items is None or len(b.rows) <= max_items:
         return _to_waypoints(b, tour, tol, step, sagitta_m(rho, step), warnings)
 
-    coarsest = _build(tour, math.pi, ends)
+    coarsest = _build(tour, math.pi, ends, sagitta_m(rho, math.pi))
     if len(coarsest.rows) <= max_items:
         lo, hi = step, math.pi          # count(lo) > max_items >= count(hi)
         best = coarsest
@@ -259,7 +314,7 @@ def sample_tour(tour, tolerance_m: float = 1.0, max_items: int | None = None,
             if hi - lo < 1e-6:
                 break
             mid = 0.5 * (lo + hi)
-            trial = _build(tour, mid, ends)
+            trial = _build(tour, mid, ends, max(tol, sagitta_m(rho, mid)))
             if len(trial.rows) <= max_items:
                 hi, best = mid, trial
             else:

@@ -12,7 +12,9 @@ The rule (documented in the README, "Vehicle options and the radius rule"):
                                                                    (ArduPlane's L1 lateral demand
                                                                     K V^2/L1 * sin(Nu), K = 4 zeta^2,
                                                                     saturates at |Nu| = 90 deg)
-      planning radius rho = margin * max(rho_bank, rho_L1)        (rho_L1 only for an L1 autopilot)
+      planning radius rho = margin * max(rho_bank, rho_L1)        (rho_L1 only for an L1 autopilot;
+                                                                   ArduPilot: rounded up to whole
+                                                                   metres, as Plane stores radii)
 
   with P = NAVL1_PERIOD, zeta = NAVL1_DAMPING. Bank limit, L1 period/damping and
   the margin default to the firmware profile's own values, so ``--airspeed``
@@ -251,10 +253,14 @@ class VehicleModel:
 
     @property
     def turn_radius_m(self) -> float:
-        """The planning radius rho: explicit, or margin * max(bank radius, L1 limit)."""
+        """The planning radius rho: explicit, or margin * max(bank radius, L1 limit)
+        (for ArduPilot rounded up to whole metres, the unit Plane stores radii in)."""
         if self.explicit:
             return float(self.radius_m)
-        return self.margin * self.min_turn_radius_m
+        rho = self.margin * self.min_turn_radius_m
+        if self.profile.whole_metre_radii:  # ArduPilot stores param2 / loiter radii in whole metres
+            rho = float(math.ceil(rho - 1e-9))
+        return rho
 
     @property
     def limiting(self) -> str:

@@ -27,6 +27,8 @@ def register(sub) -> None:
     r.add_argument("--timeout", type=float, default=None, metavar="S",
                    help="flight timeout in seconds (default: from the scenario, else from the mission length)")
     r.add_argument("--no-naive", action="store_true", help="do not build the naive comparison mission")
+    r.add_argument("--variant", choices=("dubins", "naive"), default=None,
+                   help="which of the scenario's missions goes up (and flies); default: dubins")
     r.add_argument("--json", action="store_true", help="print the result as JSON")
     r.add_argument("--plot", metavar="FILE", help="with --fly: plot the planned path over the flown track")
     r.set_defaults(func=_run)

@@ -1,7 +1,94 @@
-"""`uavmission validate` (placeholder until its issue lands)."""
+"""`uavmission validate FILE`: check a mission offline (see uavmission.validate).
+
+Exit 0: no errors (warnings allowed); 1: errors found; 2: the file (or an
+option) cannot be read -- one line on stderr, never a traceback.
+"""
 
 from __future__ import annotations
 
+import argparse
+import math
+import sys
+
+
+def _positive(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (math.isfinite(v) and v > 0):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a positive number")
+    return v
+
+
+def _finite(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a finite number")
+    return v
+
+
+def _count(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} must be at least 1")
+    return v
+
 
 def register(sub) -> None:
-    pass
+    p = sub.add_parser(
+        "validate", help="check a mission file (.plan, .waypoints, .tlog) offline",
+        description="Check a mission offline: structure, firmware rules, flyability with the turn radius, "
+                    "geofence, targets. Exit 0: no errors; 1: errors found; 2: unreadable file.")
+    p.add_argument("file", metavar="FILE", help="QGC .plan, WPL .waypoints/.txt (110 or 120), or .tlog")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--radius", type=_positive, metavar="M", help="turn radius to check the turns against (m)")
+    g.add_argument("--airspeed", type=_positive, metavar="V",
+                   help="airspeed (m/s): the turn radius is the tightest the vehicle flies at this speed "
+                        "(bank limit, and ArduPlane's L1 limit)")
+    p.add_argument("--bank", type=_positive, metavar="DEG", help="bank limit with --airspeed (default: firmware's)")
+    p.add_argument("--wind", type=_finite, default=0.0, metavar="M/S", help="wind speed with --airspeed (m/s)")
+    p.add_argument("--firmware", choices=("ardupilot", "px4", "generic"),
+                   help="rules to apply (default: the file's own firmware)")
+    p.add_argument("--min-alt", type=_finite, metavar="M", help="lowest allowed altitude above home (m)")
+    p.add_argument("--max-alt", type=_finite, metavar="M", help="highest allowed altitude above home (m)")
+    p.add_argument("--max-items", type=_count, metavar="N", help="item budget (default: the firmware's)")
+    p.add_argument("--max-gradient", type=_positive, metavar="G",
+                   help="steepest climb/descent, rise over run (default: 5 m/s over the airspeed)")
+    p.add_argument("--targets", metavar="FILE", help="targets file: every target must be passed")
+    p.add_argument("--target-tolerance", type=_positive, default=10.0, metavar="M",
+                   help="how close the path must pass each target (m, default 10)")
+    p.add_argument("--json", action="store_true", help="machine-readable report on stdout")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from ..errors import InputError
+    from ..validate import validate_file
+    if args.bank is not None and args.airspeed is None:
+        raise InputError("--bank needs --airspeed")
+    if args.bank is not None and args.bank >= 90:
+        raise InputError(f"--bank must be below 90 degrees, got {args.bank:g}")
+    targets = None
+    if args.targets:
+        from ..formats import read_targets
+        targets = read_targets(args.targets)
+    try:
+        report = validate_file(args.file, radius_m=args.radius, airspeed_mps=args.airspeed, bank_deg=args.bank,
+                               wind_mps=args.wind, firmware=args.firmware, min_alt_m=args.min_alt,
+                               max_alt_m=args.max_alt, max_items=args.max_items, targets=targets,
+                               target_tolerance_m=args.target_tolerance, max_gradient=args.max_gradient)
+    except InputError:
+        raise
+    except (ValueError, TypeError, OverflowError, KeyError, IndexError, RecursionError) as exc:
+        # a check met input no rule foresaw: still one line, exit 2
+        raise InputError(f"{args.file}: cannot be validated ({type(exc).__name__}: {exc})") from None
+    print(report.to_json() if args.json else report.to_table())
+    sys.stdout.flush()
+    return report.exit_code

@@ -23,6 +23,8 @@ on disk for later processes).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from . import kernel as _k
@@ -31,6 +33,11 @@ from .path import DubinsPath, Segment
 
 __all__ = ["shortest_length", "shortest_path", "word_length", "length_matrix", "length_matrices",
            "DubinsPath", "Segment", "WORDS"]
+
+
+#: length_matrix runs on all cores from this many paths on (below, thread start-up
+#: costs more than it saves)
+PARALLEL_MIN_PATHS = 128 * 128
 
 
 def _check_rho(rho) -> float:
@@ -75,7 +82,8 @@ def _pair_call(q0, q1, rho, word: int) -> np.ndarray:
     a = np.broadcast_to(a, shape + (3,)).reshape(-1, 3)
     b = np.broadcast_to(b, shape + (3,)).reshape(-1, 3)
     cols = [np.ascontiguousarray(c) for c in (a[:, 0], a[:, 1], a[:, 2], b[:, 0], b[:, 1], b[:, 2])]
-    out = _k.pair_lengths(*cols, r, word)
+    h0, h1 = cols[2], cols[5]
+    out = _k.pair_lengths(*cols, np.sin(h0), np.cos(h0), np.sin(h1), np.cos(h1), r, word)
     return out.reshape(shape)
 
 
@@ -97,13 +105,28 @@ def word_length(q0, q1, rho: float, word: str) -> np.ndarray:
 def shortest_path(q0, q1, rho: float) -> DubinsPath:
     """The shortest Dubins path from pose ``q0`` to pose ``q1`` (each (x, y, heading_rad))."""
     r = _check_rho(rho)
-    a = _poses("q0", q0)
-    b = _poses("q1", q1)
-    if a.shape != (3,) or b.shape != (3,):
-        raise ValueError(f"shortest_path takes one pose pair, got shapes {a.shape} and {b.shape}")
-    w, t, p, q = _k.pair_path(float(a[0]), float(a[1]), float(a[2]),
-                              float(b[0]), float(b[1]), float(b[2]), r)
-    return DubinsPath(a, b, r, WORDS[w], np.array([t, p, q]) * r)
+    a = _pose3(q0)
+    b = _pose3(q1)
+    if a is None or b is None:  # the slow path: precise error messages
+        a2 = _poses("q0", q0)
+        b2 = _poses("q1", q1)
+        if a2.shape != (3,) or b2.shape != (3,):
+            raise ValueError(f"shortest_path takes one pose pair, got shapes {a2.shape} and {b2.shape}")
+        a, b = tuple(a2.tolist()), tuple(b2.tolist())
+    w, t, p, q = _k.pair_path(a[0], a[1], a[2], b[0], b[1], b[2], r)
+    return DubinsPath(a, b, r, WORDS[w], (t * r, p * r, q * r))
+
+
+def _pose3(q):
+    """(x, y, h) floats if q is one finite pose, else None."""
+    try:
+        x, y, h = q
+        x, y, h = float(x), float(y), float(h)
+    except (TypeError, ValueError):
+        return None
+    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(h)):
+        return None
+    return x, y, h
 
 
 def _point(name: str, p) -> np.ndarray:
@@ -129,7 +152,9 @@ def length_matrix(p0, p1, headings0, headings1, rho: float) -> np.ndarray:
     b = _point("p1", p1)
     h0 = _headings("headings0", headings0)
     h1 = _headings("headings1", headings1)
-    return _k.grid_lengths(float(b[0] - a[0]), float(b[1] - a[1]), h0, h1, r)
+    kernel = _k.grid_lengths if h0.size * h1.size >= PARALLEL_MIN_PATHS else _k.grid_lengths_serial
+    return kernel(float(b[0] - a[0]), float(b[1] - a[1]), h0, np.sin(h0), np.cos(h0),
+                  h1, np.sin(h1), np.cos(h1), r)
 
 
 def length_matrices(points, headings, rho: float) -> np.ndarray:
@@ -143,4 +168,5 @@ def length_matrices(points, headings, rho: float) -> np.ndarray:
         raise ValueError(f"points must have shape (n, 2), got {pts.shape}")
     _check_finite("points", pts, 2)
     h = _headings("headings", headings)
-    return _k.grids_lengths(np.ascontiguousarray(pts[:, 0]), np.ascontiguousarray(pts[:, 1]), h, r)
+    return _k.grids_lengths(np.ascontiguousarray(pts[:, 0]), np.ascontiguousarray(pts[:, 1]),
+                            h, np.sin(h), np.cos(h), r)

@@ -1,10 +1,10 @@
 """The Dubins word formulas (numba), shared by every public entry point.
 
-One implementation: ``_word`` evaluates one of the six words for one pose pair in
-*normalised* units (lengths divided by rho, so every turning circle has radius 1)
-and returns ``(length, t, p, q)``; the pairwise kernel (``shortest_length``,
-``word_length``), the path builder (``shortest_path``) and the batched grid
-kernels (``length_matrix``, ``length_matrices``) all call it.
+One implementation: the per-word helpers below evaluate a word for one pose pair
+in *normalised* units (lengths divided by rho, so every turning circle has
+radius 1). The pairwise kernel (``shortest_length``, ``word_length``), the path
+builder (``shortest_path``) and the batched grid kernels (``length_matrix``,
+``length_matrices``) all call the same helpers.
 
 Geometry (world frame, no rotation): the start pose (0, 0, h0) has turning
 circles centred at L0 = (-sin h0, cos h0) and R0 = (sin h0, -cos h0); the goal
@@ -20,19 +20,39 @@ circles centred at L0 = (-sin h0, cos h0) and R0 = (sin h0, -cos h0); the goal
   psi from one atan2; arcs (psi - h0) and (psi - h1) mod 2 pi (signs per word).
 * RLR / LRL: only when the goal circles are within 4 of each other; the middle arc
   p = pi + 2 acos(|v| / 4) (> pi, Dubins' necessary condition for optimality).
+  Evaluated only when the points are < 4 rho apart: beyond that no CCC word is
+  shortest (checked against all six words in the tests).
 
 Arc angles within ANGLE_SNAP of 2 pi are snapped to 0 (a near-full turn returns
 to the same pose, so dropping it is exact up to ANGLE_SNAP * rho).
+
+Speed: the helpers are branch-free (selects only) and call no libm function
+except sqrt: ``_atan2`` is a polynomial evaluation (error < 1e-15 rad), so LLVM
+vectorises the grid kernels' inner loop over the goal headings; sin/cos are
+computed once per row and per column. ``error_model="numpy"`` removes Python's
+division-by-zero checks; no fastmath (no reassociation), so results are the same
+bit for bit in every kernel.
 """
 
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
-from numba import njit, prange
+
+# numba's OpenMP layer spins its idle workers by default; on a 2-core machine
+# shared with other processes that makes a parallel call 10-20x slower than a
+# serial one. Passive waiting costs a few microseconds per call instead. (Only
+# effective if set before the first parallel kernel runs in this process.)
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
+from numba import njit, prange  # noqa: E402
 
 TWO_PI = 2.0 * math.pi
+PI = math.pi
+HALF_PI = 0.5 * math.pi
+QUARTER_PI = 0.25 * math.pi
 #: arc angles within this of 2 pi are taken as 0 (radians)
 ANGLE_SNAP = 1e-9
 #: distance tolerance in units of rho for tangency / sweep tests
@@ -45,17 +65,64 @@ INF = math.inf
 #: relative margin by which a later word must be shorter to win (stable words in ties)
 TIE_TOL = 1e-12
 
+_TAN_PI_8 = math.tan(math.pi / 8)
+# atan(x) = x + x z P(z), z = x^2, |x| <= tan(pi/8): P fitted (Chebyshev least squares
+# on the series of (atan(x)/x - 1)/z, degree 9); max error 1.2e-16 on that range
+_A0 = -0.33333333333333226
+_A1 = 0.1999999999989561
+_A2 = -0.14285714266011582
+_A3 = 0.1111110964054463
+_A4 = -0.0909085283916855
+_A5 = 0.07691061806892993
+_A6 = -0.06649693873491092
+_A7 = 0.05736862129713694
+_A8 = -0.04485161256341071
+_A9 = 0.022776222331137325
 
-@njit(cache=True, inline="always")
+_OPTS = dict(cache=True, error_model="numpy")
+_INLINE = dict(cache=True, error_model="numpy")
+#: numba-IR inlining (slow to compile): only the hot loops' entry points
+_HOT = dict(cache=True, error_model="numpy", inline="always")
+
+
+@njit(**_INLINE)
+def _atan2(y, x):
+    """atan2(y, x) in [-pi, pi], branch-free (vectorisable), |error| < 1e-15; atan2(0, 0) = 0."""
+    ax = abs(x)
+    ay = abs(y)
+    mx = max(ax, ay)
+    mn = min(ax, ay)
+    big = mn > _TAN_PI_8 * mx
+    num = mn - mx if big else mn
+    den = mn + mx if big else mx
+    den = den if den > 0.0 else 1.0
+    r = num / den
+    z = r * r
+    p = _A9
+    p = p * z + _A8
+    p = p * z + _A7
+    p = p * z + _A6
+    p = p * z + _A5
+    p = p * z + _A4
+    p = p * z + _A3
+    p = p * z + _A2
+    p = p * z + _A1
+    p = p * z + _A0
+    a = r + r * z * p
+    a = a + QUARTER_PI if big else a
+    a = HALF_PI - a if ay > ax else a
+    a = PI - a if x < 0.0 else a
+    return -a if y < 0.0 else a
+
+
+@njit(**_INLINE)
 def _mod2pi(x):
     """x mod 2 pi in [0, 2 pi), values within ANGLE_SNAP of 2 pi snapped to 0."""
-    r = x - TWO_PI * math.floor(x / TWO_PI)
-    if r >= TWO_PI - ANGLE_SNAP or r < 0.0:
-        r = 0.0
-    return r
+    r = x - TWO_PI * np.floor(x / TWO_PI)
+    return 0.0 if (r >= TWO_PI - ANGLE_SNAP) | (r < 0.0) else r
 
 
-@njit(cache=True, inline="always")
+@njit(**_INLINE)
 def _sweep_contains(c0, s0, c1, s1, delta, vx, vy):
     """Does the direction of v lie on the CCW arc from h0 spanning delta (to h1)?
 
@@ -63,18 +130,142 @@ def _sweep_contains(c0, s0, c1, s1, delta, vx, vy):
     """
     a = c0 * vy - s0 * vx            # |v| sin(psi - h0)
     b = vx * s1 - vy * c1            # |v| sin(h1 - psi)
-    if delta > math.pi:
-        # the complement arc is shorter than pi: outside iff strictly inside it
-        return not (a < -DIST_TOL and b < -DIST_TOL)
-    if a < -DIST_TOL or b < -DIST_TOL:
-        return vx * vx + vy * vy <= DIST_TOL * DIST_TOL
-    if delta <= 0.5 * math.pi:
-        # exclude the antipode of a tiny arc
-        return vx * (c0 + c1) + vy * (s0 + s1) > -DIST_TOL
-    return True
+    na = a < -DIST_TOL
+    nb = b < -DIST_TOL
+    # delta > pi: the complement arc is shorter than pi, outside iff strictly in it
+    big_ok = not (na & nb)
+    # delta <= pi: inside iff on the inner side of both ends; for a small arc also
+    # not at its antipode (bisector test)
+    front = (vx * (c0 + c1) + vy * (s0 + s1) > -DIST_TOL) | (delta > HALF_PI)
+    tiny = vx * vx + vy * vy <= DIST_TOL * DIST_TOL
+    small_ok = ((not (na | nb)) & front) | tiny
+    return big_ok if delta > PI else small_ok
 
 
-@njit(cache=True, inline="always")
+# --- the six words: lengths (branch-free) --------------------------------------------------
+
+@njit(**_INLINE)
+def _lsl_v(dx, dy, s0, c0, s1, c1):
+    return dx + s0 - s1, dy - c0 + c1
+
+
+@njit(**_INLINE)
+def _rsr_v(dx, dy, s0, c0, s1, c1):
+    return dx - s0 + s1, dy + c0 - c1
+
+
+@njit(**_INLINE)
+def _lsr_v(dx, dy, s0, c0, s1, c1):
+    return dx + s0 + s1, dy - c0 - c1
+
+
+@njit(**_INLINE)
+def _rsl_v(dx, dy, s0, c0, s1, c1):
+    return dx - s0 - s1, dy + c0 + c1
+
+
+@njit(**_INLINE)
+def _lsl_len(dx, dy, h0, h1, s0, c0, s1, c1):
+    vx, vy = _lsl_v(dx, dy, s0, c0, s1, c1)
+    delta = _mod2pi(h1 - h0)
+    inside = _sweep_contains(c0, s0, c1, s1, delta, vx, vy)
+    return math.sqrt(vx * vx + vy * vy) + delta + (0.0 if inside else TWO_PI)
+
+
+@njit(**_INLINE)
+def _rsr_len(dx, dy, h0, h1, s0, c0, s1, c1):
+    vx, vy = _rsr_v(dx, dy, s0, c0, s1, c1)
+    delta = _mod2pi(h0 - h1)
+    # the CW sweep from h0 to h1 is the CCW sweep from h1 to h0
+    inside = _sweep_contains(c1, s1, c0, s0, delta, vx, vy)
+    return math.sqrt(vx * vx + vy * vy) + delta + (0.0 if inside else TWO_PI)
+
+
+@njit(**_INLINE)
+def _lsr_tpq(dx, dy, h0, h1, s0, c0, s1, c1):
+    """(feasible, t, p, q) of LSR."""
+    vx, vy = _lsr_v(dx, dy, s0, c0, s1, c1)
+    d2 = vx * vx + vy * vy
+    ell = math.sqrt(max(d2 - 4.0, 0.0))
+    psi = _atan2(2.0 * vx + ell * vy, ell * vx - 2.0 * vy)
+    return d2 >= 4.0 - 4.0 * DIST_TOL, _mod2pi(psi - h0), ell, _mod2pi(psi - h1)
+
+
+@njit(**_INLINE)
+def _rsl_tpq(dx, dy, h0, h1, s0, c0, s1, c1):
+    """(feasible, t, p, q) of RSL."""
+    vx, vy = _rsl_v(dx, dy, s0, c0, s1, c1)
+    d2 = vx * vx + vy * vy
+    ell = math.sqrt(max(d2 - 4.0, 0.0))
+    psi = _atan2(-2.0 * vx + ell * vy, ell * vx + 2.0 * vy)
+    return d2 >= 4.0 - 4.0 * DIST_TOL, _mod2pi(h0 - psi), ell, _mod2pi(h1 - psi)
+
+
+@njit(**_HOT)
+def _rlr_tpq(dx, dy, h0, h1, s0, c0, s1, c1):
+    """(feasible, t, p, q) of RLR (middle arc p > pi)."""
+    vx, vy = _rsr_v(dx, dy, s0, c0, s1, c1)
+    d2 = vx * vx + vy * vy
+    theta = _atan2(math.sqrt(max(16.0 - d2, 0.0)), math.sqrt(d2))   # acos(|v| / 4)
+    p = PI + 2.0 * theta
+    t = _mod2pi(h0 - _atan2(vy, vx) + theta + HALF_PI)
+    q = _mod2pi(h0 - t + p - h1)
+    return d2 <= 16.0 + 8.0 * DIST_TOL, t, p, q
+
+
+@njit(**_HOT)
+def _lrl_tpq(dx, dy, h0, h1, s0, c0, s1, c1):
+    """(feasible, t, p, q) of LRL (middle arc p > pi)."""
+    vx, vy = _lsl_v(dx, dy, s0, c0, s1, c1)
+    d2 = vx * vx + vy * vy
+    theta = _atan2(math.sqrt(max(16.0 - d2, 0.0)), math.sqrt(d2))
+    p = PI + 2.0 * theta
+    t = _mod2pi(_atan2(vy, vx) - h0 + theta + HALF_PI)
+    q = _mod2pi(h1 - h0 - t + p)
+    return d2 <= 16.0 + 8.0 * DIST_TOL, t, p, q
+
+
+@njit(**_INLINE)
+def _len_of(r):
+    ok, t, p, q = r
+    return t + p + q if ok else INF
+
+
+@njit(**_INLINE)
+def _word_len(w, dx, dy, h0, h1, s0, c0, s1, c1):
+    """Length of word ``w`` (index into WORDS), inf if infeasible."""
+    if w == 0:
+        return _lsl_len(dx, dy, h0, h1, s0, c0, s1, c1)
+    if w == 1:
+        return _len_of(_lsr_tpq(dx, dy, h0, h1, s0, c0, s1, c1))
+    if w == 2:
+        return _len_of(_rsl_tpq(dx, dy, h0, h1, s0, c0, s1, c1))
+    if w == 3:
+        return _rsr_len(dx, dy, h0, h1, s0, c0, s1, c1)
+    if w == 4:
+        return _len_of(_rlr_tpq(dx, dy, h0, h1, s0, c0, s1, c1))
+    return _len_of(_lrl_tpq(dx, dy, h0, h1, s0, c0, s1, c1))
+
+
+@njit(**_HOT)
+def _shortest_csc(dx, dy, h0, h1, s0, c0, s1, c1):
+    a = _lsl_len(dx, dy, h0, h1, s0, c0, s1, c1)
+    b = _len_of(_lsr_tpq(dx, dy, h0, h1, s0, c0, s1, c1))
+    c = _len_of(_rsl_tpq(dx, dy, h0, h1, s0, c0, s1, c1))
+    d = _rsr_len(dx, dy, h0, h1, s0, c0, s1, c1)
+    return min(min(a, b), min(c, d))
+
+
+@njit(**_HOT)
+def _shortest_all(dx, dy, h0, h1, s0, c0, s1, c1):
+    e = _len_of(_rlr_tpq(dx, dy, h0, h1, s0, c0, s1, c1))
+    f = _len_of(_lrl_tpq(dx, dy, h0, h1, s0, c0, s1, c1))
+    return min(_shortest_csc(dx, dy, h0, h1, s0, c0, s1, c1), min(e, f))
+
+
+# --- path construction: arcs of one word ----------------------------------------------------
+
+@njit(**_INLINE)
 def _clamp_arc(t, delta):
     """Split of an arc sum delta at t, t taken into [0, delta] (inside-sweep case)."""
     if t > delta:
@@ -83,187 +274,144 @@ def _clamp_arc(t, delta):
     return t
 
 
-@njit(cache=True, inline="always")
-def _word(w, dx, dy, h0, h1, s0, c0, s1, c1, need_arcs):
-    """Word ``w`` from (0, 0, h0) to (dx, dy, h1), unit radius.
+@njit(**_OPTS)
+def _csc_same_arcs(left, dx, dy, h0, h1, s0, c0, s1, c1):
+    """(t, p, q) of LSL (left) or RSR, consistent with _lsl_len / _rsr_len."""
+    if left:
+        vx, vy = _lsl_v(dx, dy, s0, c0, s1, c1)
+        delta = _mod2pi(h1 - h0)
+        inside = _sweep_contains(c0, s0, c1, s1, delta, vx, vy)
+    else:
+        vx, vy = _rsr_v(dx, dy, s0, c0, s1, c1)
+        delta = _mod2pi(h0 - h1)
+        inside = _sweep_contains(c1, s1, c0, s0, delta, vx, vy)
+    ell = math.sqrt(vx * vx + vy * vy)
+    if ell <= DIST_TOL:
+        return 0.0, 0.0, delta
+    psi = _atan2(vy, vx)
+    t = _mod2pi(psi - h0) if left else _mod2pi(h0 - psi)
+    if inside:
+        t = _clamp_arc(t, delta)
+        return t, ell, delta - t
+    return t, ell, (_mod2pi(h1 - psi) if left else _mod2pi(psi - h1))
 
-    Returns (length, t, p, q): length inf if infeasible. t, p, q (arc angles and
-    straight length, all >= 0) are only computed when ``need_arcs``.
+
+@njit(**_OPTS)
+def _word_arcs(w, dx, dy, h0, h1, s0, c0, s1, c1):
+    """(t, p, q) of word ``w``: arc angles (rad) and the straight length / middle arc."""
+    if w == 0 or w == 3:
+        return _csc_same_arcs(w == 0, dx, dy, h0, h1, s0, c0, s1, c1)
+    if w == 1:
+        r = _lsr_tpq(dx, dy, h0, h1, s0, c0, s1, c1)
+    elif w == 2:
+        r = _rsl_tpq(dx, dy, h0, h1, s0, c0, s1, c1)
+    elif w == 4:
+        r = _rlr_tpq(dx, dy, h0, h1, s0, c0, s1, c1)
+    else:
+        r = _lrl_tpq(dx, dy, h0, h1, s0, c0, s1, c1)
+    return r[1], r[2], r[3]
+
+
+# --- kernels ----------------------------------------------------------------------------------
+
+@njit(**_OPTS)
+def pair_lengths(x0, y0, h0, x1, y1, h1, s0, c0, s1, c1, rho, word):
+    """Lengths (m) for 1-d arrays of pose pairs with their headings' sin/cos.
+
+    ``word`` -1 = shortest, else that word. The CSC pass is a vectorised loop;
+    pairs closer than 4 rho get a second, scalar CCC pass.
     """
-    t = 0.0
-    p = 0.0
-    q = 0.0
-    if w == 0 or w == 3:                       # LSL, RSR
-        if w == 0:
-            vx = dx - s1 + s0
-            vy = dy + c1 - c0
-            delta = _mod2pi(h1 - h0)
-            inside = _sweep_contains(c0, s0, c1, s1, delta, vx, vy)
-        else:
-            vx = dx + s1 - s0
-            vy = dy - c1 + c0
-            delta = _mod2pi(h0 - h1)
-            # the CW sweep from h0 to h1 is the CCW sweep from h1 to h0
-            inside = _sweep_contains(c1, s1, c0, s0, delta, vx, vy)
-        ell = math.sqrt(vx * vx + vy * vy)
-        length = ell + delta + (0.0 if inside else TWO_PI)
-        if need_arcs:
-            p = ell
-            if ell <= DIST_TOL:
-                t = 0.0
-                p = 0.0
-                q = delta
-            else:
-                psi = math.atan2(vy, vx)
-                if w == 0:
-                    t = _mod2pi(psi - h0)
-                    if inside:
-                        t = _clamp_arc(t, delta)
-                        q = delta - t
-                    else:
-                        q = _mod2pi(h1 - psi)
-                else:
-                    t = _mod2pi(h0 - psi)
-                    if inside:
-                        t = _clamp_arc(t, delta)
-                        q = delta - t
-                    else:
-                        q = _mod2pi(psi - h1)
-        return length, t, p, q
-    if w == 1 or w == 2:                       # LSR, RSL
-        if w == 1:
-            vx = dx + s1 + s0
-            vy = dy - c1 - c0
-        else:
-            vx = dx - s1 - s0
-            vy = dy + c1 + c0
-        d2 = vx * vx + vy * vy
-        if d2 < 4.0 - 4.0 * DIST_TOL:
-            return INF, t, p, q
-        ell = math.sqrt(max(d2 - 4.0, 0.0))
-        if w == 1:
-            psi = math.atan2(2.0 * vx + ell * vy, ell * vx - 2.0 * vy)
-            t = _mod2pi(psi - h0)
-            q = _mod2pi(psi - h1)
-        else:
-            psi = math.atan2(-2.0 * vx + ell * vy, ell * vx + 2.0 * vy)
-            t = _mod2pi(h0 - psi)
-            q = _mod2pi(h1 - psi)
-        return t + ell + q, t, ell, q
-    # RLR (4), LRL (5)
-    if w == 4:
-        vx = dx + s1 - s0
-        vy = dy - c1 + c0
-    else:
-        vx = dx - s1 + s0
-        vy = dy + c1 - c0
-    d2 = vx * vx + vy * vy
-    if d2 > 16.0 + 8.0 * DIST_TOL:
-        return INF, t, p, q
-    dd = math.sqrt(d2)
-    theta = math.acos(min(dd * 0.25, 1.0))
-    p = math.pi + 2.0 * theta
-    psi = math.atan2(vy, vx)
-    if w == 4:
-        t = _mod2pi(h0 - psi + theta + 0.5 * math.pi)
-        q = _mod2pi(h0 - t + p - h1)
-    else:
-        t = _mod2pi(psi - h0 + theta + 0.5 * math.pi)
-        q = _mod2pi(h1 - h0 - t + p)
-    return t + p + q, t, p, q
-
-
-@njit(cache=True, inline="always")
-def _best(dx, dy, h0, h1, s0, c0, s1, c1, with_ccc):
-    """Shortest length over the six words (CCC only if ``with_ccc``) and its word."""
-    best = INF
-    bw = -1
-    nw = 6 if with_ccc else 4
-    for w in range(nw):
-        length = _word(w, dx, dy, h0, h1, s0, c0, s1, c1, False)[0]
-        if bw < 0 or length < best - TIE_TOL * (1.0 + best):
-            best = length
-            bw = w
-    return best, bw
-
-
-@njit(cache=True)
-def pair_lengths(x0, y0, h0, x1, y1, h1, rho, word):
-    """Lengths for 1-d arrays of pose pairs; ``word`` -1 = shortest, else that word."""
     n = x0.shape[0]
     out = np.empty(n)
     inv = 1.0 / rho
+    if word >= 0:
+        for i in range(n):
+            out[i] = _word_len(word, (x1[i] - x0[i]) * inv, (y1[i] - y0[i]) * inv, h0[i], h1[i],
+                               s0[i], c0[i], s1[i], c1[i]) * rho
+        return out
+    for i in range(n):
+        out[i] = _shortest_csc((x1[i] - x0[i]) * inv, (y1[i] - y0[i]) * inv, h0[i], h1[i],
+                               s0[i], c0[i], s1[i], c1[i]) * rho
     for i in range(n):
         dx = (x1[i] - x0[i]) * inv
         dy = (y1[i] - y0[i]) * inv
-        a = h0[i]
-        b = h1[i]
-        s0 = math.sin(a)
-        c0 = math.cos(a)
-        s1 = math.sin(b)
-        c1 = math.cos(b)
-        if word < 0:
-            length = _best(dx, dy, a, b, s0, c0, s1, c1, dx * dx + dy * dy < 16.0)[0]
-        else:
-            length = _word(word, dx, dy, a, b, s0, c0, s1, c1, False)[0]
-        out[i] = length * rho
+        if dx * dx + dy * dy < 16.0:
+            out[i] = _shortest_all(dx, dy, h0[i], h1[i], s0[i], c0[i], s1[i], c1[i]) * rho
     return out
 
 
-@njit(cache=True)
+@njit(**_OPTS)
 def pair_path(x0, y0, h0, x1, y1, h1, rho):
-    """(word index, t, p, q) of the shortest path for one pose pair (arcs in rad, p in rho)."""
+    """(word index, t, p, q) of the shortest path for one pose pair (arcs in rad, p in rho).
+
+    Ties within TIE_TOL go to the first word in WORDS order.
+    """
     dx = (x1 - x0) / rho
     dy = (y1 - y0) / rho
     s0 = math.sin(h0)
     c0 = math.cos(h0)
     s1 = math.sin(h1)
     c1 = math.cos(h1)
-    bw = _best(dx, dy, h0, h1, s0, c0, s1, c1, dx * dx + dy * dy < 16.0)[1]
-    r = _word(bw, dx, dy, h0, h1, s0, c0, s1, c1, True)
-    return bw, r[1], r[2], r[3]
+    nw = 6 if dx * dx + dy * dy < 16.0 else 4
+    best = INF
+    bw = 0
+    for w in range(nw):
+        length = _word_len(w, dx, dy, h0, h1, s0, c0, s1, c1)
+        if w == 0 or length < best - TIE_TOL * (1.0 + best):
+            best = length
+            bw = w
+    t, p, q = _word_arcs(bw, dx, dy, h0, h1, s0, c0, s1, c1)
+    return bw, t, p, q
 
 
-@njit(cache=True, parallel=True)
-def grid_lengths(dx, dy, h0, h1, rho):
-    """(k0, k1) shortest lengths from (0, 0, h0[i]) to (dx, dy, h1[j]) (metres).
-
-    dx, dy are in metres; sin/cos computed once per row and column.
-    """
-    k0 = h0.shape[0]
+@njit(**_OPTS)
+def _grid_row(out_row, ndx, ndy, a, s0, c0, h1, s1, c1, with_ccc, rho):
     k1 = h1.shape[0]
-    out = np.empty((k0, k1))
+    if with_ccc:
+        for j in range(k1):
+            out_row[j] = _shortest_all(ndx, ndy, a, h1[j], s0, c0, s1[j], c1[j]) * rho
+    else:
+        for j in range(k1):
+            out_row[j] = _shortest_csc(ndx, ndy, a, h1[j], s0, c0, s1[j], c1[j]) * rho
+
+
+@njit(**_OPTS)
+def grid_lengths_serial(dx, dy, h0, s0, c0, h1, s1, c1, rho):
+    """(k0, k1) shortest lengths (m) from (0, 0, h0[i]) to (dx, dy, h1[j]), dx/dy in metres."""
+    k0 = h0.shape[0]
+    out = np.empty((k0, h1.shape[0]))
     ndx = dx / rho
     ndy = dy / rho
     with_ccc = ndx * ndx + ndy * ndy < 16.0
-    s1 = np.sin(h1)
-    c1 = np.cos(h1)
-    for i in prange(k0):
-        a = h0[i]
-        s0 = math.sin(a)
-        c0 = math.cos(a)
-        for j in range(k1):
-            out[i, j] = _best(ndx, ndy, a, h1[j], s0, c0, s1[j], c1[j], with_ccc)[0] * rho
+    for i in range(k0):
+        _grid_row(out[i], ndx, ndy, h0[i], s0[i], c0[i], h1, s1, c1, with_ccc, rho)
     return out
 
 
-@njit(cache=True, parallel=True)
-def grids_lengths(px, py, h, rho):
-    """(n-1, k, k) shortest lengths between consecutive points over all heading pairs."""
+@njit(parallel=True, **_OPTS)
+def grid_lengths(dx, dy, h0, s0, c0, h1, s1, c1, rho):
+    """grid_lengths_serial with the rows spread over the cores."""
+    k0 = h0.shape[0]
+    out = np.empty((k0, h1.shape[0]))
+    ndx = dx / rho
+    ndy = dy / rho
+    with_ccc = ndx * ndx + ndy * ndy < 16.0
+    for i in prange(k0):
+        _grid_row(out[i], ndx, ndy, h0[i], s0[i], c0[i], h1, s1, c1, with_ccc, rho)
+    return out
+
+
+@njit(parallel=True, **_OPTS)
+def grids_lengths(px, py, h, s, c, rho):
+    """(n-1, k, k) shortest lengths (m) between consecutive points over all heading pairs."""
     n = px.shape[0]
     k = h.shape[0]
-    out = np.empty((max(n - 1, 0), k, k))
-    s = np.sin(h)
-    c = np.cos(h)
-    for m in prange((n - 1) * k):
-        e = m // k
-        i = m - e * k
+    m = max(n - 1, 0)
+    out = np.empty((m, k, k))
+    for idx in prange(m * k):
+        e = idx // k
+        i = idx - e * k
         ndx = (px[e + 1] - px[e]) / rho
         ndy = (py[e + 1] - py[e]) / rho
-        with_ccc = ndx * ndx + ndy * ndy < 16.0
-        a = h[i]
-        s0 = s[i]
-        c0 = c[i]
-        for j in range(k):
-            out[e, i, j] = _best(ndx, ndy, a, h[j], s0, c0, s[j], c[j], with_ccc)[0] * rho
+        _grid_row(out[e, i], ndx, ndy, h[i], s[i], c[i], h, s, c, ndx * ndx + ndy * ndy < 16.0, rho)
     return out

@@ -6,7 +6,12 @@ Both writers take the same values:
 * ``waypoints``: a list of ``(lat, lon, props)`` where ``props`` is a role string
   ("waypoint", "target", "takeoff"...) or a dict of properties (its ``role`` key, if any,
   names the role; every key becomes a property / KML ExtendedData field);
-* ``targets``: the :class:`~uavmission.targets.Targets`.
+* ``targets``: the :class:`~uavmission.targets.Targets`;
+
+every feature also carries ``layer`` ("path", "waypoints" or "targets") so the
+targets reader can take a written map back (only its "targets" layer);
+
+or one planning run (``write_geojson(planned)``, see :func:`planned_layers`).
 
 GeoJSON (RFC 7946) positions are ``[lon, lat]`` (plus ``alt`` where known); KML 2.2
 coordinates are ``lon,lat,alt``. Coordinates are written with 8 decimals (~1 mm).
@@ -75,25 +80,77 @@ def _features(path_lat_lon, waypoints, targets: Targets):
     return line, wps, tgs
 
 
-def write_geojson(path_lat_lon, waypoints, targets: Targets, *, properties: dict | None = None) -> str:
-    """A GeoJSON FeatureCollection: the path LineString, then waypoint and target Points."""
+def planned_layers(planned, step_m: float | None = None):
+    """``(path_lat_lon, waypoints, targets, properties)`` of a planning run (duck-typed:
+    anything with ``tour``, ``frame``, ``waypoints`` and ``targets``, e.g.
+    :class:`uavmission.pipeline.PlannedMission`).
+
+    The path is each Dubins leg sampled every ``step_m`` (default: the chord step whose
+    sagitta is the waypoint tolerance, 2*sqrt(2*rho*tol), at least 1 m).
+    """
+    tour, frame, wp, targets = planned.tour, planned.frame, planned.waypoints, planned.targets
+    rho = float(tour.rho)
+    tol = float(getattr(wp, "tolerance_m", 1.0) or 1.0)
+    step = step_m if step_m is not None else max(1.0, 2.0 * math.sqrt(2.0 * rho * tol))
+    pts = []
+    for leg in tour.legs:
+        xy = np.asarray(leg.sample(step))[:, :2]
+        pts.append(xy if not pts else xy[1:])
+    xy = np.vstack(pts) if pts else np.zeros((0, 2))
+    lat, lon = frame.to_geodetic(xy[:, 0], xy[:, 1]) if len(xy) else (np.zeros(0), np.zeros(0))
+    wlat, wlon = frame.to_geodetic(np.asarray(wp.x), np.asarray(wp.y))
+    wlat, wlon = np.atleast_1d(wlat), np.atleast_1d(wlon)
+    waypoints = []
+    for i in range(len(wlat)):
+        heading = float(wp.heading[i])
+        props = {"role": "waypoint", "is_target": bool(wp.is_target[i]),
+                 "turn_radius_m": float(wp.turn_radius[i]),
+                 "heading_deg": (90.0 - math.degrees(heading)) % 360.0,
+                 "target_index": int(wp.target_index[i])}
+        waypoints.append((float(wlat[i]), float(wlon[i]), props))
+    props = {"method": getattr(tour, "method", None), "turn_radius_m": rho,
+             "length_m": float(tour.length), "lower_bound_m": getattr(tour, "lower_bound", None)}
+    return np.column_stack([np.atleast_1d(lat), np.atleast_1d(lon)]), waypoints, targets, props
+
+
+def _args(args, properties):
+    if len(args) == 1:
+        path, wps, targets, props = planned_layers(args[0])
+        return path, wps, targets, {**props, **(properties or {})}
+    if len(args) != 3:
+        raise TypeError("expected (planned) or (path_lat_lon, waypoints, targets)")
+    return (*args, properties)
+
+
+def write_geojson(*args, properties: dict | None = None) -> str:
+    """A GeoJSON FeatureCollection: the path LineString, then waypoint and target Points.
+
+    Call as ``write_geojson(path_lat_lon, waypoints, targets)`` or ``write_geojson(planned)``.
+    """
+    path_lat_lon, waypoints, targets, properties = _args(args, properties)
     line, wps, tgs = _features(path_lat_lon, waypoints, targets)
     feats = []
     if len(line) >= 2:
-        feats.append({"type": "Feature", "properties": {"role": "path", **{k: _plain(v) for k, v in
-                                                                          (properties or {}).items()}},
+        feats.append({"type": "Feature", "properties": {"layer": "path", "role": "path",
+                                                        **{k: _plain(v) for k, v in (properties or {}).items()}},
                       "geometry": {"type": "LineString", "coordinates": [[lon, lat] for lat, lon in line]}})
+    for layer, entries in (("waypoints", wps), ("targets", tgs)):
+        for (lat, lon), props in entries:
+            props["layer"] = layer
     for (lat, lon), props in wps + tgs:
         pos = [lon, lat]
-        if props.get("role") == "target" and "alt_m" in props:
+        if props["layer"] == "targets" and "alt_m" in props:
             pos.append(props["alt_m"])
         feats.append({"type": "Feature", "properties": props, "geometry": {"type": "Point", "coordinates": pos}})
     return json.dumps({"type": "FeatureCollection", "features": feats}, indent=1, allow_nan=False) + "\n"
 
 
-def write_kml(path_lat_lon, waypoints, targets: Targets, *, name: str = "uavmission",
-              properties: dict | None = None) -> str:
-    """A KML 2.2 document: the path, a Waypoints folder and a Targets folder of Placemarks."""
+def write_kml(*args, name: str = "uavmission", properties: dict | None = None) -> str:
+    """A KML 2.2 document: the path, a Waypoints folder and a Targets folder of Placemarks.
+
+    Call as ``write_kml(path_lat_lon, waypoints, targets)`` or ``write_kml(planned)``.
+    """
+    path_lat_lon, waypoints, targets, properties = _args(args, properties)
     line, wps, tgs = _features(path_lat_lon, waypoints, targets)
     ET.register_namespace("", KML_NS)
     q = lambda tag: f"{{{KML_NS}}}{tag}"  # noqa: E731
@@ -118,10 +175,13 @@ def write_kml(path_lat_lon, waypoints, targets: Targets, *, name: str = "uavmiss
         pm = ET.SubElement(doc, q("Placemark"))
         ET.SubElement(pm, q("name")).text = "planned path"
         ET.SubElement(pm, q("styleUrl")).text = "#path"
-        data(pm, {"role": "path", **{k: _plain(v) for k, v in (properties or {}).items()}})
+        data(pm, {"layer": "path", "role": "path", **{k: _plain(v) for k, v in (properties or {}).items()}})
         ls = ET.SubElement(pm, q("LineString"))
         ET.SubElement(ls, q("tessellate")).text = "1"
         ET.SubElement(ls, q("coordinates")).text = " ".join(f"{lon:.8f},{lat:.8f}" for lat, lon in line)
+    for layer, entries in (("waypoints", wps), ("targets", tgs)):
+        for _, props in entries:
+            props["layer"] = layer
     for folder_name, entries, style in (("Waypoints", wps, "waypoint"), ("Targets", tgs, "target")):
         folder = ET.SubElement(doc, q("Folder"))
         ET.SubElement(folder, q("name")).text = folder_name

@@ -25,7 +25,7 @@ import math
 
 from ..errors import InputError
 from ..mavlink import command_name, mavlink
-from ..mission import FENCE, MISSION, RALLY, Home, Mission, MissionItem
+from ..mission import FENCE, RALLY, Home, Mission, MissionItem
 from . import (FLOAT32_MAX, GLOBAL_FRAMES, _Problems, coord_to_int, int_to_coord, known_command,
                known_frame, load_text)
 
@@ -223,7 +223,9 @@ class _PlanReader:
             self.p.add("non-numeric", f"{where} is {json.dumps(value)[:40]}, not a number; using NaN", item=item)
             return math.nan
         v = _f(value)
-        if math.isfinite(v) and abs(v) > FLOAT32_MAX:
+        if math.isinf(v):
+            self.p.add("out-of-range", f"{where} is infinite", item=item)
+        elif math.isfinite(v) and abs(v) > FLOAT32_MAX:
             self.p.add("out-of-range", f"{where} = {v:g} does not fit a float32; using inf", item=item)
             return math.copysign(math.inf, v)
         return v
@@ -324,8 +326,14 @@ class _PlanReader:
     # -- the whole document ------------------------------------------------------------------
     def read(self, text: str) -> Mission:
         p = self.p
+        constants: list[str] = []
+
+        def constant(name: str) -> float:  # NaN / Infinity: Python reads them, JSON (and QGC) does not
+            constants.append(name)
+            return float(name)
+
         try:
-            doc = json.loads(text)
+            doc = json.loads(text, parse_constant=constant)
         except json.JSONDecodeError as exc:
             p.fail(f"line {exc.lineno} column {exc.colno}: not valid JSON ({exc.msg})")
         except RecursionError:
@@ -334,6 +342,8 @@ class _PlanReader:
             p.fail(f"not valid JSON ({str(exc)[:80]})")
         if not isinstance(doc, dict):
             p.fail(f"top level is a JSON {type(doc).__name__}, expected a QGC plan object")
+        for name in sorted(set(constants)):
+            p.add("json-constant", f"the file holds {name}, which is not JSON (QGC cannot load it; write null)")
         ftype = doc.get("fileType")
         if ftype is None:
             p.add("missing-key", "no 'fileType' (expected \"Plan\")")

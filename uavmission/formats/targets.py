@@ -1,12 +1,14 @@
 """Survey targets in: CSV, GeoJSON, KML, or an existing QGC ``.plan`` / WPL ``.waypoints``.
 
-* CSV: ``lat,lon[,alt][,name]``; a header row is optional (columns ``lat``/``latitude``,
+* CSV: ``lat,lon[,alt][,name]`` (``;`` or tab instead of ``,`` if the first row uses it); a header row is optional (columns ``lat``/``latitude``,
   ``lon``/``lng``/``long``/``longitude``, ``alt``/``altitude``/``alt_m``, ``name``/``label``/``id``,
   any order; any other column is an error); ``#`` starts a comment line; blank lines are
   skipped. Without a header a third field is the altitude if it is a number, else the name.
 * GeoJSON: Point features in file order, every vertex of MultiPoint and LineString
   (and Multi-/GeometryCollection members); coordinates ``[lon, lat(, alt)]``; the name
-  from ``properties.name`` (or ``title``/``id``).
+  from ``properties.name`` (or ``title``/``id``). In a map written by
+  :func:`uavmission.formats.geo.write_geojson` (features carrying ``properties.layer``)
+  only the ``layer: "targets"`` features are read, so a written map re-plans as is.
 * KML: Placemarks in document order, a Point or the vertices of a LineString
   (MultiGeometry members too); the altitude is kept only where the geometry's
   ``altitudeMode`` is ``relativeToGround`` or ``absolute`` (KML's default
@@ -99,6 +101,14 @@ class _Collect:
                                   locations=self.locations)
 
 
+def _floatish(s: str) -> bool:
+    try:
+        float(s)
+        return True
+    except ValueError:
+        return False
+
+
 def _jsonable(v) -> bool:
     try:
         json.dumps(v)
@@ -136,20 +146,24 @@ def read_targets(path) -> Targets:
 def _csv(text: str, name: str) -> Targets:
     out = _Collect(name)
     columns: list[str] | None = None
+    header = None  # True once the first row was a header, False if it was data
     rows = []
     for n, raw in enumerate(text.splitlines(), start=1):
         if not raw.strip() or raw.lstrip().startswith("#"):
             continue
         rows.append((n, raw))
+    first = rows[0][1] if rows else ""
+    delimiter = next((d for d in (",", ";", "\t") if d in first), ",")
     try:
-        parsed = list(csv.reader([r for _, r in rows], skipinitialspace=True))
+        parsed = list(csv.reader([r for _, r in rows], delimiter=delimiter, skipinitialspace=True))
     except csv.Error as exc:
         raise InputError(f"{name}: not readable as CSV ({exc})") from None
     for (n, _), fields in zip(rows, parsed):
         fields = [f.strip() for f in fields]
         where = f"line {n}"
-        if columns is None:
-            if any(f and not _NUM.match(f) for f in fields[:2]):
+        if header is None:
+            header = any(f and not _NUM.match(f) for f in fields[:2])
+            if header:
                 columns = []
                 for f in fields:
                     key = _COLUMNS.get(f.lower().strip().strip('"'))
@@ -161,9 +175,10 @@ def _csv(text: str, name: str) -> Targets:
                 if "lat" not in columns or "lon" not in columns:
                     out.fail(where, "the header needs a lat and a lon column")
                 continue
+        if not header:  # no header: lat,lon[,alt][,name] decided row by row
             columns = ["lat", "lon"]
             if len(fields) >= 3:
-                columns.append("alt" if len(fields) >= 4 or _NUM.match(fields[2]) or fields[2] == "" else "name")
+                columns.append("alt" if len(fields) >= 4 or _floatish(fields[2]) or fields[2] == "" else "name")
             if len(fields) >= 4:
                 columns.append("name")
             if len(fields) > 4:
@@ -189,7 +204,12 @@ def _geojson(doc, name: str) -> Targets:
         feats = doc.get("features")
         if not isinstance(feats, list):
             raise InputError(f"{name}: FeatureCollection without a 'features' array")
+        # a map this tool wrote (features with properties.layer): take its targets only
+        ours = [isinstance(f, dict) and isinstance(f.get("properties"), dict)
+                and f["properties"].get("layer") == "targets" for f in feats]
         for i, f in enumerate(feats, start=1):
+            if any(ours) and not ours[i - 1]:
+                continue
             _feature(f, f"feature {i}", out)
     elif kind == "Feature":
         _feature(doc, "feature 1", out)
@@ -210,9 +230,13 @@ def _feature(f, where: str, out: _Collect) -> None:
 
 def _position(c, where: str, label: str, out: _Collect) -> None:
     if not isinstance(c, list) or len(c) < 2:
-        out.fail(where, f"position {json.dumps(c)[:40] if _jsonable(c) else c!r} is not [lon, lat(, alt)]")
+        shown = json.dumps(c)[:40] if _jsonable(c) else type(c).__name__
+        out.fail(where, f"position {shown} is not [lon, lat(, alt)]")
     if len(c) > 3:
         out.fail(where, f"position has {len(c)} numbers, expected [lon, lat] or [lon, lat, alt]")
+    for what, v in zip(("longitude", "latitude", "altitude"), c):
+        if isinstance(v, str):  # GeoJSON numbers are JSON numbers
+            out.fail(where, f"{what} {json.dumps(v)[:30]} is not a number")
     alt = c[2] if len(c) == 3 else math.nan
     out.add(where, c[1], c[0], alt, label)
 

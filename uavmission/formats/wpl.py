@@ -16,11 +16,16 @@ write it). Conventions:
   value, NaN as ``nan``, lines end in ``\\n`` (MAVSDK's importer refuses ``\\r\\n``).
 * Fence (MAV_CMD_NAV_FENCE_*) and rally (NAV_RALLY_POINT) lines, as in pymavlink's
   ``fence-110.txt``/``rally-110.txt``, go to ``Mission.fence``/``Mission.rally``.
+* pymavlink's legacy ``fence.txt`` (``lat lon`` a line: the return point, then the
+  polygon, the last point closing it) and ``rally.txt`` (``RALLY lat lon alt break_alt
+  land_dir flags``) are read too: a FENCE_RETURN_POINT plus an inclusion polygon, and
+  NAV_RALLY_POINTs (frame GLOBAL_RELATIVE_ALT, alt in metres).
 """
 
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import replace
 
 from ..errors import InputError
@@ -113,6 +118,9 @@ def read_wpl(path_or_text, *, source: str | None = None, strict: bool = True, fi
         p.fail("empty file (expected a 'QGC WPL 110' header)")
     header = lines[first].strip()
     parts = header.split()
+    if parts[:1] == ["RALLY"] or (len(parts) == 2 and all(_is_float(v) for v in parts)):
+        mission = _read_legacy(lines, first, parts[0] == "RALLY", name, firmware, p)
+        return mission if strict else (mission, p.items)
     if parts[:2] != ["QGC", "WPL"]:
         p.fail(f"line {first + 1}: not a QGC WPL file (first line {header[:40]!r}, expected 'QGC WPL 110')")
     if parts[2:3] not in (["110"], ["120"]):
@@ -123,12 +131,15 @@ def read_wpl(path_or_text, *, source: str | None = None, strict: bool = True, fi
               "(MAVSDK refuses it)", line=first + 1)
 
     rows: list[tuple[int, MissionItem]] = []  # (line number, item with the file's seq)
+    expected: list[int] = []  # the seq each kept line should have (skipped lines count too)
+    count = 0
     for n in range(first + 1, len(lines)):
         raw = lines[n]
         lineno = n + 1
         if not raw.strip() or raw.lstrip().startswith("#"):
             continue
         fields, tabbed = _split(raw)
+        count += 1
         if len(fields) != 12:
             p.add("field-count", f"line {lineno}: {len(fields)} fields, expected 12 tab-separated; line skipped",
                   line=lineno)
@@ -137,16 +148,23 @@ def read_wpl(path_or_text, *, source: str | None = None, strict: bool = True, fi
             p.add("not-tab-separated", f"line {lineno}: fields are separated by spaces, not tabs "
                   "(MAVSDK and Mission Planner need tabs)", line=lineno)
         rows.append((lineno, _item(fields, lineno, len(rows), p)))
+        expected.append(count - 1)
 
     # sequence numbers: 0, 1, 2... in file order
-    for k, (lineno, it) in enumerate(rows):
-        if it.seq != k:
-            p.add("seq", f"line {lineno}: sequence number {it.seq}, expected {k}", item=k, line=lineno)
+    for k, ((lineno, it), want) in enumerate(zip(rows, expected)):
+        if it.seq != want:
+            p.add("seq", f"line {lineno}: sequence number {it.seq}, expected {want}", item=k, line=lineno)
 
     mission_rows = [(ln, it) for ln, it in rows if it.command not in FENCE_COMMANDS | RALLY_COMMANDS]
     fence = [it for _, it in rows if it.command in FENCE_COMMANDS]
     rally = [it for _, it in rows if it.command in RALLY_COMMANDS]
     items = [it for _, it in mission_rows]
+    for k, (lineno, it) in enumerate(mission_rows):
+        if it.command == _DO_JUMP:
+            t = it.param1
+            if not (math.isfinite(t) and float(t).is_integer() and 0 <= t < len(items)):
+                p.add("do-jump-target", f"line {lineno}: DO_JUMP target {t:g} is not an item of this file "
+                      f"(0..{len(items) - 1})", item=k, line=lineno)
     home = None
     if items:
         h = items[0]
@@ -181,8 +199,18 @@ def read_wpl(path_or_text, *, source: str | None = None, strict: bool = True, fi
     return mission if strict else (mission, p.items)
 
 
+_PLAIN_NUMBER = re.compile(r"[+-]?([0-9]+\.?[0-9]*|\.[0-9]+)([eE][+-]?[0-9]+)?|[+-]?(nan|inf|infinity)",
+                           re.IGNORECASE)
+
+
 def _item(fields: list[str], lineno: int, index: int, p: _Problems) -> MissionItem:
     where = f"line {lineno}"
+
+    def plain(k: int, what: str) -> None:
+        # Python also reads '1_0' or non-ASCII digits; other readers (MAVSDK, C's strtod) do not
+        if not _PLAIN_NUMBER.fullmatch(fields[k]):
+            p.add("number-format", f"{where}: {what} {fields[k][:20]!r} is not a plain ASCII number",
+                  item=index, line=lineno)
 
     def num(k: int, what: str) -> float:
         s = fields[k]
@@ -191,6 +219,7 @@ def _item(fields: list[str], lineno: int, index: int, p: _Problems) -> MissionIt
         except ValueError:
             p.add("non-numeric", f"{where}: {what} {s[:20]!r} is not a number; using 0", item=index, line=lineno)
             return 0.0
+        plain(k, what)
         if math.isfinite(v) and abs(v) > FLOAT32_MAX and k not in (8, 9):
             p.add("out-of-range", f"{where}: {what} {s[:20]} does not fit a float32; using inf", item=index,
                   line=lineno)
@@ -201,6 +230,7 @@ def _item(fields: list[str], lineno: int, index: int, p: _Problems) -> MissionIt
         s = fields[k]
         try:
             v = int(s)
+            plain(k, what)
         except ValueError:
             try:
                 f = float(s)
@@ -248,3 +278,69 @@ def _item(fields: list[str], lineno: int, index: int, p: _Problems) -> MissionIt
     return MissionItem(seq=seq, frame=frame, command=command, current=current, autocontinue=autocontinue,
                        param1=params[0], param2=params[1], param3=params[2], param4=params[3],
                        x=xy[0], y=xy[1], z=z)
+
+
+def _is_float(s: str) -> bool:
+    try:
+        float(s)
+        return True
+    except ValueError:
+        return False
+
+
+def _read_legacy(lines: list[str], first: int, rally: bool, name: str, firmware: str, p: _Problems) -> Mission:
+    """pymavlink's legacy files: ``lat lon`` fence points (return point, polygon vertices,
+    closing point) or ``RALLY lat lon alt break_alt land_dir flags`` lines."""
+    pts: list[tuple[int, list[float]]] = []
+    want = 7 if rally else 2
+    for n in range(first, len(lines)):
+        raw = lines[n].strip()
+        if not raw or raw.startswith("#"):
+            continue
+        f = raw.split()
+        if rally:
+            if f[0].upper() != "RALLY":
+                p.add("bad-rally", f"line {n + 1}: expected 'RALLY lat lon alt break_alt land_dir flags'; skipped",
+                      line=n + 1, mission_type=RALLY)
+                continue
+        if len(f) != want:
+            p.add("field-count", f"line {n + 1}: {len(f)} fields, expected {want}; line skipped", line=n + 1,
+                  mission_type=RALLY if rally else FENCE)
+            continue
+        vals = []
+        for k, v in enumerate(f[1:] if rally else f):
+            try:
+                vals.append(float(v))
+            except ValueError:
+                p.add("non-numeric", f"line {n + 1}: {v[:20]!r} is not a number; using 0", line=n + 1,
+                      mission_type=RALLY if rally else FENCE)
+                vals.append(0.0)
+        lat, lon = vals[0], vals[1]
+        if not (math.isfinite(lat) and math.isfinite(lon) and abs(lat) <= 90 and abs(lon) <= 180):
+            p.add("out-of-range", f"line {n + 1}: {lat:g}, {lon:g} is not a latitude/longitude; skipped",
+                  line=n + 1, mission_type=RALLY if rally else FENCE)
+            continue
+        pts.append((n + 1, vals))
+    G = mavlink.MAV_FRAME_GLOBAL
+    if rally:
+        items = [MissionItem.at(i, mavlink.MAV_CMD_NAV_RALLY_POINT, v[0], v[1], v[2] if math.isfinite(v[2]) else 0.0,
+                                frame=mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT, mission_type=RALLY, autocontinue=0)
+                 for i, (_, v) in enumerate(pts)]
+        return Mission(items=(), firmware=firmware, rally=tuple(items),
+                       meta={"source": name, "format": "legacy-rally", "lines": [ln for ln, _ in pts]})
+    # return point, then the polygon; the last point repeats the first vertex to close it
+    verts = [v for _, v in pts[1:]]
+    if len(verts) >= 2 and verts[-1][:2] == verts[0][:2]:
+        verts = verts[:-1]
+    if pts and len(verts) < 3:
+        p.add("bad-fence", f"fence polygon has {len(verts)} vertices (at least 3 needed)", mission_type=FENCE)
+    items = []
+    if pts:
+        ret = pts[0][1]
+        items.append(MissionItem.at(0, mavlink.MAV_CMD_NAV_FENCE_RETURN_POINT, ret[0], ret[1], 0.0, frame=G,
+                                    mission_type=FENCE, autocontinue=0))
+    for v in verts:
+        items.append(MissionItem.at(len(items), mavlink.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION, v[0], v[1], 0.0,
+                                    frame=G, params=(len(verts), 0, 0, 0), mission_type=FENCE, autocontinue=0))
+    return Mission(items=(), firmware=firmware, fence=tuple(items),
+                   meta={"source": name, "format": "legacy-fence", "lines": [ln for ln, _ in pts]})

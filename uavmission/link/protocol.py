@@ -365,8 +365,8 @@ class MissionClient:
             while walk < count and walk in got and walk_skip:
                 walk += 1
             seq = walk if walk < count else next(s for s in range(count) if s not in got)
-            self._send_n(mavlink.MAVLink_mission_request_int_message(self.ts, self.tc, seq, mission_type),
-                         opt.copies)
+            # one copy only: MAVSDK's vehicle gives up a download after 5 requests for one item
+            self.link.send(mavlink.MAVLink_mission_request_int_message(self.ts, self.tc, seq, mission_type))
 
         walk_skip = True
 
@@ -434,6 +434,12 @@ class MissionClient:
             if count is None:
                 self._send_n(list_msg, 1)
             else:
+                if 0 < walk < count and silent >= 2:
+                    # a late duplicate of an earlier request can set a sequential vehicle
+                    # (MAVSDK) back by one, after which it ignores the request for `walk`:
+                    # asking for the previous item first puts it back in step
+                    self._send_n(mavlink.MAVLink_mission_request_int_message(self.ts, self.tc, walk - 1,
+                                                                             mission_type), 1)
                 request_next()
             next_timer = now + opt.item_timeout_s
 

@@ -1,9 +1,11 @@
 """Numba kernels of the optimal planner: leg tables, layered-graph DP, heading refinement,
 and the Dubins *interval* length used by the certified lower bound.
 
-All lengths here are in metres; the Dubins words themselves come from
-``uavmission.dubins.kernel._best`` (one implementation of the six words for the
-whole project, so the planner optimises exactly the length the legs report).
+All lengths here are in metres. ``_dubins`` is this module's own evaluation of the
+six Dubins words (standard circle-centre geometry, written so that rounding can
+only make a length *shorter*: arcs within 1e-9 rad of a full turn count as none),
+so it is safe inside the lower bound; the tests check it against
+``uavmission.dubins.shortest_length``, which the returned legs use.
 
 Layered graph: layer i is target i, carrying ``m_i`` states -- headings (upper
 bound) or heading intervals (lower bound), stored flat: layer i owns entries
@@ -20,7 +22,6 @@ import math
 import numpy as np
 from numba import njit
 
-from ..dubins.kernel import _best
 
 TWO_PI = 2.0 * math.pi
 HALF_PI = 0.5 * math.pi
@@ -40,13 +41,97 @@ def _mod(x):
     return r
 
 
+@njit(cache=True)
+def _dubins(dx, dy, h0, h1, s0, c0, s1, c1):
+    """Shortest unit-radius Dubins length from (0, 0, h0) to (dx, dy, h1), six words."""
+    best = INF
+    # LSL: left circles L0 = (-s0, c0), L1 = (dx - s1, dy + c1), straight along L1 - L0
+    vx = dx - s1 + s0
+    vy = dy + c1 - c0
+    e = math.sqrt(vx * vx + vy * vy)
+    if e <= 1e-9:
+        v = e + _mod(h1 - h0)
+    else:
+        psi = math.atan2(vy, vx)
+        v = _mod(psi - h0) + e + _mod(h1 - psi)
+    if v < best:
+        best = v
+    # RSR: right circles R0 = (s0, -c0), R1 = (dx + s1, dy - c1)
+    vx = dx + s1 - s0
+    vy = dy - c1 + c0
+    e = math.sqrt(vx * vx + vy * vy)
+    if e <= 1e-9:
+        v = e + _mod(h0 - h1)
+    else:
+        psi = math.atan2(vy, vx)
+        v = _mod(h0 - psi) + e + _mod(psi - h1)
+    if v < best:
+        best = v
+    # LSR: L0 -> R1 inner tangent, straight heading angle(v) + atan2(2, l)
+    vx = dx + s1 + s0
+    vy = dy - c1 - c0
+    D2 = vx * vx + vy * vy
+    if D2 >= 4.0 - 1e-12:
+        ell = math.sqrt(max(D2 - 4.0, 0.0))
+        psi = math.atan2(vy, vx) + math.atan2(2.0, ell)
+        v = _mod(psi - h0) + ell + _mod(psi - h1)
+        if v < best:
+            best = v
+    # RSL: R0 -> L1, straight heading angle(v) - atan2(2, l)
+    vx = dx - s1 - s0
+    vy = dy + c1 + c0
+    D2 = vx * vx + vy * vy
+    if D2 >= 4.0 - 1e-12:
+        ell = math.sqrt(max(D2 - 4.0, 0.0))
+        psi = math.atan2(vy, vx) - math.atan2(2.0, ell)
+        v = _mod(h0 - psi) + ell + _mod(h1 - psi)
+        if v < best:
+            best = v
+    # RLR: middle left circle 2 from both right circles, middle arc pi + 2 acos(D / 4)
+    vx = dx + s1 - s0
+    vy = dy - c1 + c0
+    D2 = vx * vx + vy * vy
+    if D2 <= 16.0 + 1e-12:
+        th = math.acos(min(math.sqrt(D2) * 0.25, 1.0))
+        phi = math.atan2(vy, vx) - th
+        p = math.pi + 2.0 * th
+        v = _mod(h0 + HALF_PI - phi) + p + _mod(phi + p - h1 - HALF_PI)
+        if v < best:
+            best = v
+    # LRL
+    vx = dx - s1 + s0
+    vy = dy + c1 - c0
+    D2 = vx * vx + vy * vy
+    if D2 <= 16.0 + 1e-12:
+        th = math.acos(min(math.sqrt(D2) * 0.25, 1.0))
+        phi = math.atan2(vy, vx) + th
+        p = math.pi + 2.0 * th
+        v = _mod(phi - h0 + HALF_PI) + p + _mod(h1 - HALF_PI - phi + p)
+        if v < best:
+            best = v
+    return best
+
+
+@njit(cache=True)
+def dubins_length(x0, y0, h0, x1, y1, h1, rho):
+    """Shortest Dubins length (m) from (x0, y0, h0) to (x1, y1, h1)."""
+    return _dubins((x1 - x0) / rho, (y1 - y0) / rho, h0, h1, math.sin(h0), math.cos(h0),
+                   math.sin(h1), math.cos(h1)) * rho
+
+
 @njit(cache=True, inline="always")
 def leg_length(x0, y0, h0, x1, y1, h1, rho):
-    """Shortest Dubins length (m) from (x0, y0, h0) to (x1, y1, h1)."""
-    dx = (x1 - x0) / rho
-    dy = (y1 - y0) / rho
-    return _best(dx, dy, h0, h1, math.sin(h0), math.cos(h0), math.sin(h1), math.cos(h1),
-                 dx * dx + dy * dy < 16.0)[0] * rho
+    return dubins_length(x0, y0, h0, x1, y1, h1, rho)
+
+
+@njit(cache=True)
+def dubins_lengths(x0, y0, h0, x1, y1, h1, rho):
+    """``dubins_length`` over 1-d arrays (elementwise)."""
+    n = x0.shape[0]
+    out = np.empty(n)
+    for i in range(n):
+        out[i] = dubins_length(x0[i], y0[i], h0[i], x1[i], y1[i], h1[i], rho)
+    return out
 
 
 @njit(cache=True, inline="always")
@@ -65,6 +150,7 @@ def _free_end(dx, dy, h0, lo1, w1):
     [lo1, lo1 + w1]: the free-terminal-heading candidates LS, RS, LR, RL (Bui et al.:
     a shortest path to a point with free final heading is CS or CC)."""
     best = INF
+    bterm = 0.0
     s0 = math.sin(h0)
     c0 = math.cos(h0)
     for side in range(2):            # 0: left circle, 1: right circle
@@ -95,6 +181,7 @@ def _free_end(dx, dy, h0, lo1, w1):
                 ell = arc + s
                 if ell < best:
                     best = ell
+                    bterm = term
         # C C: second circle (opposite turn) tangent to the first, through the point
         if D >= 1.0 - 1e-12 and D <= 3.0 + 1e-12 and D > 1e-12:
             a = (3.0 + D2) / (2.0 * D)
@@ -121,12 +208,13 @@ def _free_end(dx, dy, h0, lo1, w1):
                     ell = arc1 + arc2
                     if ell < best:
                         best = ell
-    return best
+                        bterm = term
+    return best, bterm
 
 
 @njit(cache=True)
-def interval_length(x0, y0, lo0, w0, x1, y1, lo1, w1, rho):
-    """Lower bound (exact value, up to rounding) of the shortest Dubins path from point
+def interval_solve(x0, y0, lo0, w0, x1, y1, lo1, w1, rho):
+    """(length_m, h0, h1): the interval length and headings attaining it. The length: a lower bound (exact value, up to rounding) of the shortest Dubins path from point
     (x0, y0) with heading in [lo0, lo0 + w0] to (x1, y1) with heading in [lo1, lo1 + w1].
 
     Candidates (Manyam, Rathinam et al., the Dubins interval problem): both headings at
@@ -137,8 +225,9 @@ def interval_length(x0, y0, lo0, w0, x1, y1, lo1, w1, rho):
     dx = (x1 - x0) / rho
     dy = (y1 - y0) / rho
     d2 = dx * dx + dy * dy
-    ccc = d2 < 16.0
     best = INF
+    b0 = lo0
+    b1 = lo1
     # both at interval ends
     for i in range(2):
         a = lo0 + (w0 if i == 1 else 0.0)
@@ -146,9 +235,11 @@ def interval_length(x0, y0, lo0, w0, x1, y1, lo1, w1, rho):
         ca = math.cos(a)
         for j in range(2):
             b = lo1 + (w1 if j == 1 else 0.0)
-            v = _best(dx, dy, a, b, sa, ca, math.sin(b), math.cos(b), ccc)[0]
+            v = _dubins(dx, dy, a, b, sa, ca, math.sin(b), math.cos(b))
             if v < best:
                 best = v
+                b0 = a
+                b1 = b
             if w1 == 0.0:
                 break
         if w0 == 0.0:
@@ -157,30 +248,42 @@ def interval_length(x0, y0, lo0, w0, x1, y1, lo1, w1, rho):
     if w1 > 0.0:
         for i in range(2):
             a = lo0 + (w0 if i == 1 else 0.0)
-            v = _free_end(dx, dy, a, lo1, w1)
+            v, tm = _free_end(dx, dy, a, lo1, w1)
             if v < best:
                 best = v
+                b0 = a
+                b1 = tm
             if w0 == 0.0:
                 break
     # final at an end, start free: the reversed path from (p1, b + pi) to p0
     if w0 > 0.0:
         for j in range(2):
             b = lo1 + (w1 if j == 1 else 0.0)
-            v = _free_end(-dx, -dy, b + math.pi, lo0 + math.pi, w0)
+            v, tm = _free_end(-dx, -dy, b + math.pi, lo0 + math.pi, w0)
             if v < best:
                 best = v
+                b0 = tm - math.pi
+                b1 = b
             if w1 == 0.0:
                 break
     # both free
     d = math.sqrt(d2)
     if d <= 1e-12:
-        if _in_iv(lo1, lo0, w0) or _in_iv(lo0, lo1, w1):
+        if _in_iv(lo1, lo0, w0):
             best = 0.0
+            b0 = lo1
+            b1 = lo1
+        elif _in_iv(lo0, lo1, w1):
+            best = 0.0
+            b0 = lo0
+            b1 = lo0
     else:
         phi = math.atan2(dy, dx)
         if _in_iv(phi, lo0, w0) and _in_iv(phi, lo1, w1):
             if d < best:
                 best = d
+                b0 = phi
+                b1 = phi
         if d <= 2.0 + 1e-12:
             hh = math.sqrt(max(1.0 - 0.25 * d2, 0.0))
             nx = -dy / d
@@ -196,11 +299,22 @@ def interval_length(x0, y0, lo0, w0, x1, y1, lo1, w1, rho):
                     v = _mod(a1 - a0)
                     if v < best:
                         best = v
+                        b0 = a0 + HALF_PI
+                        b1 = a1 + HALF_PI
                 if _in_iv(a0 - HALF_PI, lo0, w0) and _in_iv(a1 - HALF_PI, lo1, w1):
                     v = _mod(a0 - a1)
                     if v < best:
                         best = v
-    return best * rho
+                        b0 = a0 - HALF_PI
+                        b1 = a1 - HALF_PI
+    return best * rho, b0, b1
+
+
+@njit(cache=True)
+def interval_length(x0, y0, lo0, w0, x1, y1, lo1, w1, rho):
+    """Shortest Dubins length (m) from (x0, y0), heading in [lo0, lo0 + w0], to (x1, y1),
+    heading in [lo1, lo1 + w1] (see ``interval_solve``)."""
+    return interval_solve(x0, y0, lo0, w0, x1, y1, lo1, w1, rho)[0]
 
 
 @njit(cache=True)
@@ -239,7 +353,6 @@ def heading_tables(xs, ys, h, offs, n_legs, rho):
         mb = offs[b + 1] - offs[b]
         dx = (xs[b] - xs[a]) / rho
         dy = (ys[b] - ys[a]) / rho
-        ccc = dx * dx + dy * dy < 16.0
         base = toffs[l]
         for i in range(ma):
             ha = h[offs[a] + i]
@@ -247,19 +360,32 @@ def heading_tables(xs, ys, h, offs, n_legs, rho):
             ca = math.cos(ha)
             for j in range(mb):
                 hb = h[offs[b] + j]
-                tab[base + i * mb + j] = _best(dx, dy, ha, hb, sa, ca, math.sin(hb), math.cos(hb),
-                                               ccc)[0] * rho
+                tab[base + i * mb + j] = _dubins(dx, dy, ha, hb, sa, ca, math.sin(hb),
+                                                 math.cos(hb)) * rho
     return tab, toffs
 
 
 @njit(cache=True)
-def interval_tables(xs, ys, lo, w, offs, n_legs, rho, old_local, old_offs, old_tab, old_toffs):
+def interval_tables(xs, ys, lo, w, offs, n_legs, rho, old_local, old_offs, old_tab, old_toffs,
+                    parent, F_old, B_old, target):
     """Interval-length tables; entries whose both intervals existed before (``old_local``
-    >= 0, their index inside the old layer) are copied from the old tables."""
+    >= 0, their index inside the old layer) are copied from the old tables.
+
+    Lazy entries: with the previous round's forward / backward values ``F_old``,
+    ``B_old`` (indexed by ``parent``, the old flat index each interval descends from;
+    empty arrays disable this), a new entry whose cheapest possible use
+    F_old + (parents' old entry) + B_old already reaches ``target`` keeps its parents'
+    entry (the interval length of the two enclosing intervals, a lower bound of its own)
+    instead of being computed. Every entry stays <= the exact interval length (the bound
+    stays valid), and since F and B only grow under refinement and the target only
+    falls, no path below the target can ever use such an entry.
+    """
     n = xs.shape[0]
     toffs = table_offsets(offs, n_legs, n)
     tab = np.empty(toffs[n_legs])
     have_old = old_tab.shape[0] > 0
+    lazy = F_old.shape[0] > 0
+    n_exact = 0
     for l in range(n_legs):
         a = l
         b = (l + 1) % n
@@ -270,15 +396,25 @@ def interval_tables(xs, ys, lo, w, offs, n_legs, rho, old_local, old_offs, old_t
         for i in range(ma):
             ia = offs[a] + i
             oi = old_local[ia] if have_old else -1
+            pa = parent[ia] if lazy else 0
+            fa = F_old[pa] if lazy else 0.0
+            pi = pa - old_offs[a] if lazy else 0
             for j in range(mb):
                 jb = offs[b] + j
                 oj = old_local[jb] if have_old else -1
                 if oi >= 0 and oj >= 0:
                     tab[base + i * mb + j] = old_tab[old_toffs[l] + oi * omb + oj]
-                else:
-                    tab[base + i * mb + j] = interval_length(xs[a], ys[a], lo[ia], w[ia], xs[b], ys[b],
-                                                             lo[jb], w[jb], rho)
-    return tab, toffs
+                    continue
+                if lazy:
+                    pb = parent[jb]
+                    pe = old_tab[old_toffs[l] + pi * omb + (pb - old_offs[b])]
+                    if fa + pe + B_old[pb] >= target:
+                        tab[base + i * mb + j] = pe
+                        continue
+                n_exact += 1
+                tab[base + i * mb + j] = interval_length(xs[a], ys[a], lo[ia], w[ia], xs[b], ys[b],
+                                                         lo[jb], w[jb], rho)
+    return tab, toffs, n_exact
 
 
 # --------------------------------------------------------------------- DP ----
@@ -324,8 +460,9 @@ def _backward(tab, toffs, offs, n_last_leg, B):
 def solve_layers(tab, toffs, offs, init, closed, need_through):
     """Shortest path through the layered graph.
 
-    Returns (value, through, path): ``through[j]`` is the cheapest path using state j
-    (only if ``need_through``), ``path[i]`` the chosen local state index at layer i.
+    Returns (value, through, path, F, B): ``through[j]`` is the cheapest path using
+    state j (only if ``need_through``), ``path[i]`` the chosen local state index at
+    layer i; F / B the forward / backward values (open chains only, else empty).
     """
     n = offs.shape[0] - 1
     tot = offs[n]
@@ -366,7 +503,7 @@ def solve_layers(tab, toffs, offs, init, closed, need_through):
                     bv = v
                     bi = i
             path[l] = bi
-        return best, through, path
+        return best, through, path, F, B
     # closed: the heading at layer 0 is shared by the first and the closing leg
     best = INF
     bs = 0
@@ -401,7 +538,7 @@ def solve_layers(tab, toffs, offs, init, closed, need_through):
     # trace the best cycle again
     if n == 1:
         path[0] = bs
-        return best, through, path
+        return best, through, path, np.empty(0), np.empty(0)
     for i in range(m0):
         F[i] = INF
     F[bs] = init[bs]
@@ -427,7 +564,7 @@ def solve_layers(tab, toffs, offs, init, closed, need_through):
                 bi = i
         path[l] = bi
     path[0] = bs
-    return best, through, path
+    return best, through, path, np.empty(0), np.empty(0)
 
 
 # ------------------------------------------------------------- refinement ----

@@ -31,7 +31,9 @@ def uniform_partition(k: int, offset_rad: float = 0.0) -> np.ndarray:
     k = int(k)
     if k < 1:
         raise PlanningError(f"the number of heading intervals must be >= 1, got {k}")
-    return np.sort(np.mod(offset_rad + TWO_PI * np.arange(k) / k, TWO_PI))
+    e = np.mod(offset_rad + TWO_PI * np.arange(k) / k, TWO_PI)
+    e[e >= TWO_PI] = 0.0  # np.mod can round up to exactly 2 pi
+    return np.unique(e)
 
 
 def _as_partition(part, index: int) -> tuple[np.ndarray, bool]:

@@ -44,9 +44,9 @@ TWO_PI = 2.0 * math.pi
 UB_GRID = 64
 #: consecutive points closer than this (in units of rho) share one heading variable
 GLUE_TOL = 1e-7
-#: intervals whose relaxed value is within this fraction of (target - bound) of the
-#: bound are split together with the bound's own path
-NEAR_TIE = 0.0
+
+#: the bound's path seeds a new tour when some heading of it is this far (rad) from the tour's
+SEED_DIST = 0.05
 
 
 def _check_angle(name: str, v) -> float:
@@ -166,7 +166,7 @@ def _grid_dp(prob: _Problem, k: int, offset: float = 0.0) -> np.ndarray:
     h = np.concatenate(sets)
     tab, toffs = K.heading_tables(prob.xs, prob.ys, h, offs, prob.n_legs, prob.rho)
     init = prob.start_costs_headings(sets[0])
-    _, _, path = K.solve_layers(tab, toffs, offs, init, prob.closed, False)
+    path = K.solve_layers(tab, toffs, offs, init, prob.closed, False)[2]
     return h[offs[:-1] + path]
 
 
@@ -204,6 +204,7 @@ class _Partition:
         self.offs[1:] = np.cumsum([len(v) for v in los])
         self.layer = np.repeat(np.arange(prob.n), np.diff(self.offs))
         self.old_local = np.full(len(self.lo), -1, dtype=np.int64)
+        self.parent = np.zeros(len(self.lo), dtype=np.int64)
 
     @property
     def size(self) -> int:
@@ -213,22 +214,84 @@ class _Partition:
         j = self.offs[:-1] + path
         return self.lo[j] + 0.5 * self.w[j]
 
-    def rebuild(self, keep: np.ndarray, split: np.ndarray, n: int) -> None:
-        split = split & keep & (self.w > 0)
-        reps = np.where(keep, np.where(split, 2, 1), 0)
+    def rebuild(self, keep: np.ndarray, cut1: np.ndarray, cut2: np.ndarray, n: int) -> None:
+        """Drop the intervals not in ``keep``; cut the others at offsets ``cut1`` / ``cut2``
+        from their start (NaN: no cut; cut1 < cut2 when both are given)."""
+        c1 = np.where((cut1 > 0) & (cut1 < self.w), cut1, np.nan)
+        c2 = np.where((cut2 > 0) & (cut2 < self.w), cut2, np.nan)
+        c2 = np.where(np.isnan(c1) | (c2 > c1), c2, np.nan)
+        c1, c2 = np.where(np.isnan(c1), c2, c1), np.where(np.isnan(c1), np.nan, c2)
+        pieces = 1 + (~np.isnan(c1)).astype(np.int64) + (~np.isnan(c2)).astype(np.int64)
+        reps = np.where(keep, pieces, 0)
         src = np.repeat(np.arange(self.size), reps)
-        # child number within its parent (0 or 1)
         first = np.cumsum(reps) - reps
         child = np.arange(len(src)) - np.repeat(first, reps)
-        sp = split[src]
-        half = np.where(sp, 0.5, 1.0) * self.w[src]
-        self.lo = self.lo[src] + child * half
-        self.w = half
+        # piece boundaries (offsets) [0, c1, c2, w] without the missing cuts
+        b0 = np.zeros(self.size)
+        b1 = np.where(np.isnan(c1), self.w, c1)
+        b2 = np.where(np.isnan(c2), self.w, c2)
+        bounds = np.stack([b0, b1, b2, self.w], axis=1)
+        start = bounds[src, child]
+        end = bounds[src, child + 1]
+        lo = self.lo[src] + start
+        self.w = end - start
+        self.lo = lo
+        sp = pieces[src] > 1
         local = src - self.offs[self.layer[src]]
         self.old_local = np.where(sp, -1, local).astype(np.int64)
+        self.parent = src.astype(np.int64)
         self.layer = self.layer[src]
         self.offs = np.zeros(n + 1, dtype=np.int64)
         self.offs[1:] = np.cumsum(np.bincount(self.layer, minlength=n))
+
+
+def _cuts(prob: _Problem, part: _Partition, path, th, slack_m: float):
+    """Where to cut intervals this round: offsets (cut1, cut2) per interval, NaN = none.
+
+    At each point on the bound's path the incoming and outgoing legs' optimal headings
+    a, b inside the chosen interval differ (that is the relaxation's slack); the
+    interval is cut half-way between them, so the relaxed path is no longer available,
+    and at its middle when that is far from the first cut (no slivers). The interval
+    holding the tour's heading is halved too (grades the partition around the tour),
+    down to a width where the slack it allows is negligible.
+    """
+    n = prob.n
+    cut1 = np.full(part.size, np.nan)
+    cut2 = np.full(part.size, np.nan)
+    pj = part.offs[:-1] + path
+    lo, w = part.lo[pj], part.w[pj]
+    arr = np.full(n, np.nan)     # heading arriving at layer i
+    dep = np.full(n, np.nan)     # heading leaving layer i
+    for l in range(prob.n_legs):
+        i, j = l, (l + 1) % n
+        _, h0, h1 = K.interval_solve(prob.xs[i], prob.ys[i], lo[i], w[i], prob.xs[j], prob.ys[j],
+                                     lo[j], w[j], prob.rho)
+        dep[i] = h0
+        arr[j] = h1
+    if prob.has_start:
+        _, _, h1 = K.interval_solve(prob.sx, prob.sy, prob.sh, 0.0, prob.xs[0], prob.ys[0], lo[0],
+                                    w[0], prob.rho)
+        arr[0] = h1
+    both = ~np.isnan(arr) & ~np.isnan(dep) & (w > 0)
+    ra = np.mod(arr - lo, TWO_PI)
+    rb = np.mod(dep - lo, TWO_PI)
+    ra = np.where(ra > w + 1e-9, 0.0, np.minimum(ra, w))    # wrapped just below lo
+    rb = np.where(rb > w + 1e-9, 0.0, np.minimum(rb, w))
+    incons = both & (np.abs(ra - rb) > 1e-9 * np.maximum(w, 1e-9))
+    c = 0.5 * (ra + rb)
+    mid = 0.5 * w
+    far = np.abs(c - mid) > 0.25 * w
+    first = np.where(far, np.minimum(c, mid), c)
+    second = np.where(far, np.maximum(c, mid), np.nan)
+    cut1[pj[incons]] = first[incons]
+    cut2[pj[incons]] = second[incons]
+    # the tour's intervals, halved while wider than the width whose slack (~ rho w per
+    # point) is a small share of the gap
+    w_min = 0.05 * slack_m / (prob.rho * max(n, 1))
+    tj = _locate(part, th)
+    wide = (part.w[tj] > w_min) & np.isnan(cut1[tj])
+    cut1[tj[wide]] = 0.5 * part.w[tj[wide]]
+    return cut1, cut2
 
 
 def _start_costs_intervals(prob: _Problem, part: _Partition) -> np.ndarray:
@@ -240,11 +303,10 @@ def _start_costs_intervals(prob: _Problem, part: _Partition) -> np.ndarray:
                               one * prob.xs[0], one * prob.ys[0], part.lo[:m0], part.w[:m0], prob.rho)
 
 
-def _contains(h, lo, w, slack=1.0):
-    """Is heading h in [lo - (slack-1) w/2, lo + w + (slack-1) w/2] (mod 2 pi)?"""
-    pad = 0.5 * (slack - 1.0) * w
-    r = np.mod(np.asarray(h) - (lo - pad), TWO_PI)
-    return r <= w + 2 * pad + 1e-12
+def _angdist(h, lo, w):
+    """Angular distance (rad) from heading h to the interval [lo, lo + w]."""
+    r = np.mod(np.asarray(h) - lo, TWO_PI)
+    return np.where(r <= w, 0.0, np.minimum(r - w, TWO_PI - r))
 
 
 def _locate(part: _Partition, th) -> np.ndarray:
@@ -354,6 +416,9 @@ def _certify(prob: _Problem, th, ub, gap, k, deadline, progress):
     tab = np.empty(0)
     toffs = np.zeros(prob.n_legs + 1, dtype=np.int64)
     old_offs = part.offs.copy()
+    F_old = B_old = np.empty(0)
+    t_round = time.perf_counter()
+    n_exact = 0
     floor = math.inf
     it = 0
     lb = 0.0
@@ -362,20 +427,24 @@ def _certify(prob: _Problem, th, ub, gap, k, deadline, progress):
     gap0 = None
     while True:
         it += 1
-        tab, toffs = K.interval_tables(prob.xs, prob.ys, part.lo, part.w, part.offs, prob.n_legs,
-                                       prob.rho, part.old_local, old_offs, tab, toffs)
+        tab, toffs, ne = K.interval_tables(prob.xs, prob.ys, part.lo, part.w, part.offs, prob.n_legs,
+                                       prob.rho, part.old_local, old_offs, tab, toffs,
+                                       part.parent, F_old, B_old, ub / (1.0 + gap))
+        n_exact += ne
         init = _start_costs_intervals(prob, part)
         if prob.n_legs == 0 and not prob.has_start:
             val, through, path = 0.0, np.zeros(part.size), np.zeros(n, dtype=np.int64)
+            F_new = B_new = np.empty(0)
         else:
-            val, through, path = K.solve_layers(tab, toffs, part.offs, init, prob.closed, True)
+            val, through, path, F_new, B_new = K.solve_layers(tab, toffs, part.offs, init,
+                                                              prob.closed, True)
         lb = min(floor, val)
         target = ub / (1.0 + gap)
         if lb >= target or (ub - lb) <= 1e-12 * max(ub, 1.0):
             break
         # the bound's path as a start for the tour, when it leaves the tour's basin
         pj = part.offs[:-1] + path
-        if not np.all(_contains(th, part.lo[pj], part.w[pj], 4.0)):
+        if (it <= 8 or it % 4 == 0) and np.max(_angdist(th, part.lo[pj], part.w[pj])) > SEED_DIST:
             cand, cl = prob.refine(part.midpoints(path), delta0=max(float(np.max(part.w[pj])), 1e-3))
             seeds_tried += 1
             if cl < ub - 1e-12 * ub:
@@ -393,23 +462,22 @@ def _certify(prob: _Problem, th, ub, gap, k, deadline, progress):
                 math.log(gap0 / g_now) / math.log(gap0 / gap) if gap > 0 and gap0 > gap and g_now < gap0 else 0.0)
             progress(float(min(max(frac, 0.0), 1.0)), f"round {it}: length {ub:.1f} m, bound {lb:.1f} m, "
                      f"gap {100 * g_now:.3f}%, {part.size} intervals")
-        if now >= deadline:
+        # stop when the next round (about as long as the last one) would overrun the budget
+        if now + (now - t_round) >= deadline:
             break
+        t_round = now
         # prune and split
         keep = through < target
         if np.any(~keep):
             floor = min(floor, float(np.min(through[~keep])))
-        on_path = np.zeros(part.size, dtype=bool)
-        on_path[part.offs[:-1] + path] = True
-        # ... and the intervals holding the tour's headings (grades the partition around it)
-        on_path[_locate(part, th)] = True
-        split = on_path | (through <= val + NEAR_TIE * (target - val))
+        cut1, cut2 = _cuts(prob, part, path, th, gap * ub)
         old_offs = part.offs.copy()
-        part.rebuild(keep, split, n)
+        F_old, B_old = F_new, B_new
+        part.rebuild(keep, cut1, cut2, n)
         if part.size == 0:
             break
     stats = {"iterations": it, "intervals_final": int(part.size), "ub_from_bound": ub_from_bound,
-             "seeds_from_bound": seeds_tried,
+             "seeds_from_bound": seeds_tried, "interval_evals": n_exact,
              "lb_m": lb, "ub_m": ub}
     return lb, th, ub, stats
 

@@ -25,7 +25,7 @@ from ..errors import InputError
 from ..mission import Mission
 from ..targets import Targets
 from .findings import ERROR, INFO, WARNING, Finding, Report, Turn
-from .firmware import check_firmware
+from .firmware import FIXED_WING_TYPES, check_firmware
 from .flyability import check_flyability
 from .geofence import check_geofence
 from .sources import load_mission_file
@@ -92,6 +92,15 @@ def validate_mission(mission: Mission, *, radius_m: float | None = None, airspee
         out.extend(check_geofence(mission))
         if targets is not None:
             out.extend(check_targets(mission, targets, target_tolerance_m))
+    else:
+        from .geofence import fence_zones
+        out.extend(fence_zones(mission)[1])
+        if mission.fence or mission.rally:
+            notes.append(f"no mission items: {len(mission.fence)} fence and {len(mission.rally)} rally items "
+                         f"checked for structure only")
+    if mission.items and mission.vehicle_type not in FIXED_WING_TYPES and rho is not None:
+        notes.append(f"the file's vehicle type is MAV_TYPE {mission.vehicle_type}, not fixed wing; "
+                     f"fixed-wing turn checks applied as asked")
     if rho is None:
         notes.append("no turn radius given (--radius or --airspeed): turns not checked")
     return Report(source=source, findings=tuple(_dedupe(out)), firmware=fw, item_count=len(mission.items),

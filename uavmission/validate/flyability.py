@@ -3,9 +3,10 @@
 The path model (documented in docs/parts/validate.md):
 
 * The flown chain is the mission's navigation items with a position, in order
-  (ArduPilot's home item 0 excluded; a take-off at 0, 0 climbs out where it is
-  and is left out). Take-off, loiters, landings, and the first and last point
-  of the chain are *free*: the aircraft arrives or leaves on any heading there.
+  (ArduPilot's home item 0 excluded). A take-off completes when its altitude is
+  reached, wherever the aircraft then is, so the chain starts after it; an RTL
+  ends it. Loiters, landings, and the first and last point of the chain are
+  *free*: the aircraft arrives or leaves on any heading there.
 * **Fly-by reading.** At a waypoint between legs ``a`` (in) and ``b`` (out)
   with heading change Delta, a turn of radius r tangent to both legs starts
   ``r·tan(Delta/2)`` before the waypoint and ends as far after it. On a leg of
@@ -14,14 +15,15 @@ The path model (documented in docs/parts/validate.md):
 
       R_fly-by(i) = min( a / (tau_{i-1} + tau_i),  b / (tau_i + tau_{i+1}) ),  tau = tan(Delta/2)
 
-  (tau = 0 at free points). A turn of 180 deg has tau = inf: R = 0.
+  (tau = 0 at free points). A turn of 179 deg or more is a hairpin: tau = inf,
+  R = 0, and its neighbours are judged alone on the legs they share with it.
 * **Arc reading.** Densely sampled arcs (our own missions) are *not* corners:
   a regular polygon inscribed in a circle of radius R has fly-by radius
   R·cos(theta/2) < R, so the fly-by reading alone would reject every sampled
   arc for its own radius. A run of consecutive waypoints that all turn the same
   way by at most 36 deg (a chord at most 36 deg of arc, so the chord stays within
   5% of R of the arc) and that lie on one circle (every point within
-  max(0.5 m, 1% R) of the circle through the run's first, middle and last
+  0.25 m of the circle through the run's first, middle and last
   point) is read as one arc of that circle's radius R (the circumradius of the
   run); the aircraft flies the arc through every waypoint, and its interior
   waypoints consume no straight leg (tau = 0 on their legs). A run that does
@@ -31,8 +33,8 @@ The path model (documented in docs/parts/validate.md):
   1e-7 deg (1 cm) resolution of stored positions.
 
 Findings: ``turn-too-tight`` (a turn that does not fit its legs even alone:
-rho·tau > min(a, b)), ``leg-too-short`` (each turn fits alone but the leg
-cannot hold the turns at both its ends), ``arc-too-tight`` (an arc of radius
+rho·tau > min(a, b)), ``leg-too-short`` (a leg between two turns that cannot
+hold both their tangent lengths; it names both turns), ``arc-too-tight`` (an arc of radius
 < rho), ``loiter-radius`` (a loiter tighter than rho), ``duplicate-waypoint``,
 ``gradient`` (climb/descent steeper than the limit), ``altitude-range`` and
 ``below-home``.
@@ -53,7 +55,14 @@ from .structure import GLOBAL_FRAMES, NAV_POSITION, _name
 
 M = mavlink
 RADIUS_TOL = 0.005
+#: consecutive waypoints closer than this (m) are one place
+DUPLICATE_M = 1.0
 ARC_MAX_TURN_RAD = math.radians(36.0)
+ARC_MIN_TURN_RAD = math.radians(0.1)
+#: a turn this sharp is a hairpin: no fly-by turn exists (tau = inf)
+HAIRPIN_RAD = math.radians(179.0)
+#: how far (m) a waypoint may lie off the circle of its arc (stored positions are ~1 cm)
+ARC_FIT_M = 0.25
 LOITERS = frozenset({M.MAV_CMD_NAV_LOITER_UNLIM, M.MAV_CMD_NAV_LOITER_TURNS, M.MAV_CMD_NAV_LOITER_TIME,
                      M.MAV_CMD_NAV_LOITER_TO_ALT})
 TURN_COMMANDS = frozenset({M.MAV_CMD_NAV_WAYPOINT, M.MAV_CMD_NAV_SPLINE_WAYPOINT})
@@ -92,6 +101,11 @@ def flown_chains(mission: Mission) -> list[list[MissionItem]]:
     chains: list[list[MissionItem]] = [[]]
     for it in mission_items(mission):
         if it.command == M.MAV_CMD_NAV_RETURN_TO_LAUNCH:
+            chains.append([])
+            continue
+        if it.command in TAKEOFFS:
+            # a take-off completes on altitude: where the aircraft then is is not known
+            # offline, so the chain starts at the next item
             chains.append([])
             continue
         if _positioned(it):
@@ -152,39 +166,67 @@ def _chain_geometry(items: list[MissionItem], pts: np.ndarray) -> _Chain:
 
 
 def _arc_radii(c: _Chain) -> np.ndarray:
-    """Arc-reading radius for each point (nan where the point is not read as on an arc)."""
+    """Arc-reading radius for each point (nan where the point is not read as on an arc).
+
+    Runs of consecutive points turning the same way by at most 36 deg are covered
+    by windows grown point by point while every point of the window stays within
+    0.25 m of the circle through the window's first, middle and last
+    point. A window's interior points are on the arc; an end point is too when the
+    leg beyond it is tangent to the circle there (within 1 deg: a Dubins straight
+    leaving the arc), so it consumes no straight leg either.
+    """
     k = len(c.items)
     r_arc = np.full(k, np.nan)
-    like = (~c.free) & (np.abs(c.turn) <= ARC_MAX_TURN_RAD) & (np.abs(c.turn) > 1e-9)
+    like = (~c.free) & (np.abs(c.turn) <= ARC_MAX_TURN_RAD) & (np.abs(c.turn) >= ARC_MIN_TURN_RAD)
     sign = np.sign(c.turn)
-    runs = []
+
+    def fit(lo, hi):
+        R, centre = circumradius(c.pts[lo], c.pts[(lo + hi) // 2], c.pts[hi])
+        if centre is None or not math.isfinite(R):
+            return None
+        d = np.hypot(*(c.pts[lo:hi + 1] - centre).T)
+        return (R, centre) if bool(np.all(np.abs(d - R) <= ARC_FIT_M)) else None
+
+    def tangent_ok(idx, centre, turn_sign, other):
+        """Is the leg between point idx and point other tangent to the circle at idx?"""
+        r = c.pts[idx] - centre
+        t = np.array([-r[1], r[0]]) * turn_sign           # direction of travel on the arc
+        leg = c.pts[other] - c.pts[idx] if other > idx else c.pts[idx] - c.pts[other]
+        n1, n2 = float(np.hypot(*t)), float(np.hypot(*leg))
+        if n1 == 0 or n2 == 0:
+            return False
+        cosang = float(np.dot(t, leg)) / (n1 * n2)
+        return cosang >= math.cos(math.radians(1.0))
+
     i = 0
     while i < k:
-        if like[i]:
-            j = i
-            while j + 1 < k and like[j + 1] and sign[j + 1] == sign[i]:
-                j += 1
-            runs.append((i - 1, j + 1))
-            i = j + 1
-        else:
+        if not like[i]:
             i += 1
-    stack = [r for r in runs if r[0] >= 0 and r[1] < k]
-    while stack:
-        lo, hi = stack.pop()
-        if hi - lo < 2:
             continue
-        mid = (lo + hi) // 2
-        R, centre = circumradius(c.pts[lo], c.pts[mid], c.pts[hi])
-        ok = centre is not None and math.isfinite(R)
-        if ok:
-            d = np.hypot(*(c.pts[lo:hi + 1] - centre).T)
-            ok = bool(np.all(np.abs(d - R) <= max(0.5, 0.01 * R)))
-        if ok:
+        e = i
+        while e + 1 < k and like[e + 1] and sign[e + 1] == sign[i]:
+            e += 1
+        lo = i
+        while lo + 2 <= e + 1:
+            hi = lo + 2
+            got = fit(lo, hi)
+            if got is None:
+                lo += 1
+                continue
+            while hi + 1 <= e + 1 and (nxt := fit(lo, hi + 1)) is not None:
+                hi, got = hi + 1, nxt
+            if lo == i and lo - 1 >= 0 and not c.free[lo] and (down := fit(lo - 1, hi)) is not None:
+                lo, got = lo - 1, down
+            R, centre = got
             r_arc[lo + 1:hi] = R
-            continue
-        j = lo + int(np.argmax(c.legs[lo:hi]))        # the longest leg (j, j+1)
-        stack.append((lo, j))
-        stack.append((j + 1, hi))
+            for end_idx, other in ((lo, lo - 1), (hi, hi + 1)):
+                if 0 <= other < k and not c.free[end_idx] and np.isnan(r_arc[end_idx]) \
+                        and tangent_ok(end_idx, centre, sign[i], other):
+                    r_arc[end_idx] = R
+            lo = hi + 1 if hi < e + 1 else hi
+            if hi >= e:
+                break
+        i = e + 1
     return r_arc
 
 
@@ -195,18 +237,23 @@ def check_flyability(mission: Mission, rho_m: float | None, *, max_gradient: flo
     f: list[Finding] = []
     turns: list[Turn] = []
     for chain_items in flown_chains(mission):
-        # merge consecutive duplicates (a zero-length leg)
-        merged: list[MissionItem] = []
-        for it in chain_items:
-            if merged and merged[-1].x == it.x and merged[-1].y == it.y and it.command in TURN_COMMANDS \
-                    and merged[-1].command in TURN_COMMANDS:
+        # merge consecutive waypoints closer than DUPLICATE_M (a zero-length leg)
+        if len(chain_items) < 2:
+            continue
+        pts_all, _ = project(mission, chain_items)
+        keep = [0]
+        for j in range(1, len(chain_items)):
+            it, prev = chain_items[j], chain_items[keep[-1]]
+            d = float(np.hypot(*(pts_all[j] - pts_all[keep[-1]])))
+            if d < DUPLICATE_M and it.command in TURN_COMMANDS and prev.command in TURN_COMMANDS:
                 f.append(warning(it.seq, "duplicate-waypoint",
-                                 f"same position as item {merged[-1].seq}: a zero-length leg"))
+                                 f"{d:.2f} m from item {prev.seq}: a zero-length leg (merged for the turn checks)"))
                 continue
-            merged.append(it)
+            keep.append(j)
+        merged = [chain_items[j] for j in keep]
         if len(merged) < 2:
             continue
-        pts, _ = project(mission, merged)
+        pts = pts_all[keep]
         c = _chain_geometry(merged, pts)
         if rho_m is not None:
             f_t, t_t = _turn_checks(c, float(rho_m))
@@ -227,14 +274,13 @@ def _turn_checks(c: _Chain, rho: float) -> tuple[list[Finding], list[Turn]]:
     on_arc = np.isfinite(r_arc)
     with np.errstate(over="ignore"):
         tau = np.where(c.free | on_arc, 0.0, np.tan(np.abs(c.turn) / 2.0))
-        tau = np.where(np.abs(np.abs(c.turn) - math.pi) < 1e-9, np.inf, tau)
+        tau = np.where(np.abs(c.turn) >= HAIRPIN_RAD, np.inf, tau)
     need = rho * (1.0 - RADIUS_TOL)
     # legs: both end turns must fit
     leg_fail = set()
     for j in range(k - 1):
         t = tau[j] + tau[j + 1]
-        if t > 0 and rho * t > c.legs[j] * (1.0 + RADIUS_TOL) and not (
-                rho * tau[j] > c.legs[j] or rho * tau[j + 1] > c.legs[j]):
+        if tau[j] > 0 and tau[j + 1] > 0 and math.isfinite(t) and rho * t > c.legs[j] * (1.0 + RADIUS_TOL):
             leg_fail.add(j)
     for i in range(k):
         if c.free[i]:
@@ -247,9 +293,13 @@ def _turn_checks(c: _Chain, rho: float) -> tuple[list[Finding], list[Turn]]:
             ok = R >= need
             turns.append(Turn(it.seq, ang, a, b, R, "arc", ok))
             continue
+        # a hairpin neighbour (tau = inf) is that turn's failure, not this one's: judge this
+        # turn alone on the leg they share
+        tp = tau[i - 1] if math.isfinite(tau[i - 1]) else 0.0
+        tn = tau[i + 1] if math.isfinite(tau[i + 1]) else 0.0
         with np.errstate(divide="ignore", invalid="ignore"):
-            ra = a / (tau[i - 1] + tau[i]) if tau[i - 1] + tau[i] > 0 else math.inf
-            rb = b / (tau[i] + tau[i + 1]) if tau[i] + tau[i + 1] > 0 else math.inf
+            ra = a / (tp + tau[i]) if tp + tau[i] > 0 else math.inf
+            rb = b / (tau[i] + tn) if tau[i] + tn > 0 else math.inf
         R = float(min(ra, rb))
         if not math.isfinite(tau[i]):
             R = 0.0
@@ -257,10 +307,14 @@ def _turn_checks(c: _Chain, rho: float) -> tuple[list[Finding], list[Turn]]:
         turns.append(Turn(it.seq, ang, a, b, R, "fly-by", ok))
         if not ok and (not math.isfinite(tau[i]) or rho * tau[i] > min(a, b) * (1.0 + RADIUS_TOL)):
             alone = min(a, b) / tau[i] if tau[i] > 0 and math.isfinite(tau[i]) else 0.0
-            f.append(error(it.seq, "turn-too-tight",
-                           f"turn of {ang:.0f} deg between legs of {a:.0f} m and {b:.0f} m needs "
-                           f"{rho * tau[i]:.0f} m of each leg at radius {rho:.0f} m; this turn is flyable only "
-                           f"up to radius {alone:.0f} m"))
+            if ang > 170.0:
+                msg = (f"turn of {ang:.0f} deg between legs of {a:.0f} m and {b:.0f} m is a hairpin: no fly-by "
+                       f"turn of radius {rho:.0f} m fits, the aircraft overshoots and loops back")
+            else:
+                msg = (f"turn of {ang:.0f} deg between legs of {a:.0f} m and {b:.0f} m needs "
+                       f"{rho * tau[i]:.0f} m of each leg at radius {rho:.0f} m; this turn is flyable only "
+                       f"up to radius {alone:.0f} m")
+            f.append(error(it.seq, "turn-too-tight", msg))
     for j in sorted(leg_fail):
         i0, i1 = c.items[j], c.items[j + 1]
         needed = rho * (tau[j] + tau[j + 1])

@@ -14,7 +14,7 @@ from pathlib import Path
 from ..errors import InputError
 from ..mavlink import mavlink
 from ..mission import Mission
-from .findings import Finding, info
+from .findings import Finding
 from .structure import decode_text, read_plan_text, read_wpl_text
 
 MAX_BYTES = 64 * 1024 * 1024
@@ -103,7 +103,7 @@ def _load_tlog(path: Path, source: str) -> tuple[Mission, list[Finding], list[st
         if h.x or h.y:
             m = Mission(items=m.items, firmware=m.firmware, home=Home(h.lat_deg, h.lon_deg, h.z), fence=m.fence,
                         rally=m.rally, meta=m.meta)
-    return m, [info(None, "tlog-transfer", note)], [note]
+    return m, [], [note]
 
 
 def _tlog_firmware(path: Path, transfer) -> str:

@@ -1,0 +1,201 @@
+"""`uavmission plan`: outputs read back by real readers (MAVSDK, pymavlink); bad input -> one line, exit 2, no file."""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from uavmission.cli import main
+from uavmission.mavlink import mavlink as M
+
+from conftest import FIXTURES
+
+TARGETS = FIXTURES / "mission" / "sitl_flights_targets.csv"
+FAST = ["--method", "approx"]
+
+
+def run(capsys, *argv):
+    try:
+        code = main([str(a) for a in argv])
+    except SystemExit as exc:  # argparse errors
+        code = exc.code
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+@pytest.fixture
+def targets(tmp_path):
+    p = tmp_path / "targets.csv"
+    shutil.copy(TARGETS, p)
+    return p
+
+
+def f32(v):
+    return float(np.float32(v))
+
+
+class Importer:
+    """MAVSDK MissionRaw importers on an offline System announced by one pymavlink HEARTBEAT."""
+
+    def __init__(self, autopilot):
+        from mavsdk import ComponentType, Configuration, Mavsdk
+        from mavsdk.plugins.mission_raw import MissionRaw
+
+        self.sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
+        self.sdk.add_any_connection("raw://")
+        self._sink = self.sdk.subscribe_raw_bytes_to_be_sent(lambda data: None)
+        packer = M.MAVLink(None, srcSystem=1, srcComponent=1)
+        hb = M.MAVLink_heartbeat_message(M.MAV_TYPE_FIXED_WING, autopilot, 0, 0, M.MAV_STATE_STANDBY, 3)
+        system = None
+        for _ in range(50):
+            self.sdk.pass_received_raw_bytes(hb.pack(packer))
+            system = self.sdk.first_autopilot(0.1)
+            if system is not None:
+                break
+        assert system is not None
+        self.raw = MissionRaw(system)
+
+
+@pytest.fixture(scope="module")
+def ardupilot_importer():
+    imp = Importer(M.MAV_AUTOPILOT_ARDUPILOTMEGA)
+    yield imp
+    imp.sdk.destroy()
+
+
+def _same_items(ours, theirs):
+    assert len(ours) == len(theirs)
+    for a, b in zip(ours, theirs):
+        assert (a.command, a.x, a.y, a.autocontinue) == (b.command, b.x, b.y, b.autocontinue), a
+        assert a.frame == b.frame or (a.frame, b.frame) == (M.MAV_FRAME_GLOBAL, M.MAV_FRAME_GLOBAL_INT)
+        for name in ("param1", "param2", "param3", "param4", "z"):
+            assert f32(getattr(a, name)) == f32(getattr(b, name)), (a, name)
+
+
+def test_plan_all_outputs_read_by_real_readers(capsys, tmp_path, targets, ardupilot_importer):
+    from pymavlink import mavparm, mavwp
+
+    from uavmission.formats import read_targets
+    from uavmission.pipeline import plan_mission
+
+    out = {k: tmp_path / f"m.{k}" for k in ("plan", "waypoints", "png", "param")}
+    code, stdout, err = run(capsys, "plan", targets, "-o", out["plan"], "--waypoints", out["waypoints"],
+                            "--plot", out["png"], "--params", out["param"], "--airspeed", 22, "--bank", 65,
+                            "--l1-period", 15, "--end", "loiter", "--json", *FAST)
+    assert code == 0, err
+    summary = json.loads(stdout)
+    assert summary["turn_radius_m"] == 79.0 and summary["targets"] == 10
+    assert summary["vehicle"]["rule"] == "L1" and summary["method"] == "approx"
+
+    ours = plan_mission(read_targets(targets), airspeed_mps=22, bank_deg=65, l1_period_s=15, end="loiter",
+                        method="approx").mission
+    assert summary["items"] == len(ours.items)
+    # MAVSDK (ArduPilot System) imports the .plan: plannedHomePosition as item 0, then exactly our items
+    res = ardupilot_importer.raw.import_qgroundcontrol_mission_from_string(out["plan"].read_text())
+    _same_items(ours.items[1:], res.mission_items[1:])
+    hm = res.mission_items[0]
+    assert (hm.x, hm.y) == (ours.items[0].x, ours.items[0].y)
+    # pymavlink's MAVWPLoader reads the .waypoints: home first, every item
+    loader = mavwp.MAVWPLoader()
+    assert loader.load(str(out["waypoints"])) == len(ours.items)
+    for it, w in zip(ours.items, [loader.wp(i) for i in range(loader.count())]):
+        assert (w.command, w.frame) == (it.command, it.frame)
+        assert abs(w.x - it.x / 1e7) < 1e-8 and abs(w.y - it.y / 1e7) < 1e-8 and f32(w.param2) == f32(it.param2)
+    # pymavlink's parameter loader reads the ArduPlane .param
+    p = mavparm.MAVParmDict()
+    assert p.load(str(out["param"]))
+    assert (p["ROLL_LIMIT_DEG"], p["NAVL1_PERIOD"], p["WP_LOITER_RAD"], p["AIRSPEED_CRUISE"]) == (65, 15, 79, 22)
+    assert out["png"].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_default_method_is_optimal(capsys, tmp_path, targets):
+    code, stdout, err = run(capsys, "plan", targets, "--radius", 80, "--time-budget", 0.5, "--json")
+    assert code == 0, err
+    s = json.loads(stdout)
+    assert s["method"] == "optimal" and s["length_m"] == pytest.approx(3744.50, abs=0.05)
+    assert s["lower_bound_m"] <= s["length_m"]
+
+
+def test_px4_plan_and_params(capsys, tmp_path, targets):
+    plan, params = tmp_path / "p.plan", tmp_path / "p.params"
+    code, _, err = run(capsys, "plan", targets, "-o", plan, "--params", params, "--airspeed", 18,
+                       "--firmware", "px4", "--takeoff-heading", 90, *FAST)
+    assert code == 0, err
+    doc = json.loads(plan.read_text())
+    assert doc["mission"]["firmwareType"] == M.MAV_AUTOPILOT_PX4
+    assert doc["mission"]["items"][0]["command"] == M.MAV_CMD_NAV_TAKEOFF
+    rows = [line.split("\t") for line in params.read_text().splitlines() if not line.startswith("#")]
+    vals = {r[2]: float(r[3]) for r in rows}
+    rho = 1.2 * 18 ** 2 / (9.80665 * math.tan(math.radians(50)))
+    assert vals["FW_R_LIM"] == 50.0 and vals["NAV_LOITER_RAD"] == pytest.approx(rho, abs=1e-5)
+
+
+def _write(tmp_path, name, text):
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+BAD = [
+    (["--radius", 0], "turn radius"),
+    (["--radius", "nan"], "turn radius"),
+    (["--radius", "abc"], "invalid float"),
+    (["--radius", 50, "--bank", 30], "cannot be combined with --radius"),
+    ([], "--airspeed"),
+    (["--airspeed", 22, "--bank", 95], "below 90"),
+    (["--radius", 50, "--tolerance", 0], "tolerance"),
+    (["--radius", 50, "--max-items", 8], "max items is 8"),
+    (["--radius", 50, "--end", "land"], "--home"),
+    (["--radius", 50, "--home", "47.4"], "--home"),
+    (["--radius", 50, "--home", "95,8"], "--home"),
+    (["--radius", 50, "--firmware", "generic", "--params", "{tmp}/x.param"], "--params needs"),
+    (["--radius", 50, "--land-heading", 90], "--land-heading"),
+    (["--radius", 50, "--end", "fly-away"], "invalid choice"),
+    (["--radius", 50, "-o", "{tmp}/nofolder/m.plan"], "does not exist"),
+    (["--radius", 50, "-o", "{tmp}/m.kmz"], "expected a file ending"),
+    (["--radius", 50, "--takeoff-heading", "inf"], "--takeoff-heading"),
+]
+
+
+@pytest.mark.parametrize("extra, words", BAD)
+def test_bad_arguments_one_line_exit2_no_file(capsys, tmp_path, targets, extra, words):
+    extra = [str(a).replace("{tmp}", str(tmp_path)) for a in extra]
+    before = set(tmp_path.iterdir())
+    code, _, err = run(capsys, "plan", targets, "-o", tmp_path / "out.plan", "--waypoints",
+                       tmp_path / "out.waypoints", *FAST, *extra)
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("uavmission") and words in lines[0], err
+    assert set(tmp_path.iterdir()) == before  # nothing written, no temp files left
+
+
+@pytest.mark.parametrize("text, words", [
+    ("lat,lon\n47.40,8.55\n47.41,abc\n", "line 3"),
+    ("lat,lon\n47.40,8.55\n", "2"),
+    ("lat,lon\n47.40,8.55\n47.40,8.55\n47.41,8.56\n", "line 3 is the same place as line 2"),
+    ("lat,lon\n47.40,8.55\n147.41,8.56\n", "line 3"),
+    ("lat,lon,speed\n47.40,8.55,3\n47.41,8.56,3\n", "speed"),
+])
+def test_bad_targets_file(capsys, tmp_path, text, words):
+    src = _write(tmp_path, "bad.csv", text)
+    before = set(tmp_path.iterdir())
+    code, _, err = run(capsys, "plan", src, "-o", tmp_path / "out.plan", "--radius", 30, *FAST)
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "bad.csv" in lines[0] and words in lines[0], err
+    assert set(tmp_path.iterdir()) == before
+
+
+def test_console_script_one_line_no_traceback(tmp_path, targets):
+    exe = shutil.which("uavmission", path=str(__import__("pathlib").Path(sys.executable).parent))
+    r = subprocess.run([exe, "plan", str(tmp_path / "missing.csv"), "-o", str(tmp_path / "m.plan"), "--radius", "50"],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2
+    assert r.stderr.count("\n") == 1 and "missing.csv" in r.stderr and "Traceback" not in r.stderr
+    assert not (tmp_path / "m.plan").exists()

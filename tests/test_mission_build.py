@@ -1,0 +1,205 @@
+"""mission.build: item skeleton, firmware hints, end sequences, and fidelity of the written files."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from uavmission.dubins import shortest_path
+from uavmission.errors import InputError
+from uavmission.geo import LocalFrame
+from uavmission.mavlink import mavlink as M
+from uavmission.mission import Home, MissionOptions, build
+from uavmission.plan.tour import Tour
+from uavmission.sample import sample_tour
+from uavmission.vehicle import VehicleModel
+
+FRAME = LocalFrame(47.40, 8.56)
+HOME = Home(47.397742, 8.545594, 488.0)
+PTS = np.array([[0, 0], [400, 0], [420, 420], [0, 300], [250, 620]], dtype=float)
+HEAD = np.array([0.0, math.pi / 2, math.pi, -math.pi / 2, 0.3])
+
+
+def _tour(rho):
+    legs = tuple(shortest_path((*PTS[i], HEAD[i]), (*PTS[i + 1], HEAD[i + 1]), rho) for i in range(len(PTS) - 1))
+    return Tour(points=PTS, rho=rho, headings=HEAD, legs=legs, method="test")
+
+
+def _mission(firmware, rho=80.0, tol=1.0, **opts):
+    tour = _tour(rho)
+    wps = sample_tour(tour, tolerance_m=tol)
+    vehicle = VehicleModel.from_options(firmware, radius_m=rho, airspeed_mps=22.0)
+    return tour, wps, build(wps, FRAME, vehicle, MissionOptions(**opts))
+
+
+def _local(items):
+    lat = np.array([it.x / 1e7 for it in items])
+    lon = np.array([it.y / 1e7 for it in items])
+    x, y = FRAME.to_local(lat, lon)
+    return np.column_stack([x, y])
+
+
+def _path_items(mission, wps):
+    return [it for it in mission.items if it.command == M.MAV_CMD_NAV_WAYPOINT][-len(wps):]
+
+
+def test_ardupilot_skeleton():
+    tour, wps, m = _mission("ardupilot", home=HOME)
+    cmds = [it.command for it in m.items]
+    assert cmds[:4] == [M.MAV_CMD_NAV_WAYPOINT, M.MAV_CMD_NAV_TAKEOFF, M.MAV_CMD_DO_CHANGE_SPEED,
+                        M.MAV_CMD_NAV_WAYPOINT]
+    assert cmds[4:-1] == [M.MAV_CMD_NAV_WAYPOINT] * len(wps)
+    assert cmds[-1] == M.MAV_CMD_NAV_RETURN_TO_LAUNCH
+    assert [it.seq for it in m.items] == list(range(len(m.items)))
+    home = m.items[0]
+    assert home.frame == M.MAV_FRAME_GLOBAL and (home.x, home.y, home.z) == (473977420, 85455940, 488.0)
+    assert [it.current for it in m.items].index(1) == 1 and sum(it.current for it in m.items) == 1
+    tk = m.items[1]
+    assert tk.param1 == 15.0 and tk.z == 60.0 and (tk.x, tk.y) == (0, 0)
+    assert m.items[2].params[:3] == (0.0, 22.0, -1.0)
+    assert m.cruise_speed_mps == 22.0 and m.home == HOME and m.firmware == "ardupilot"
+    # lead-in: 5 rho = 400 m before the first target on its heading (east here)
+    lead = _local([m.items[3]])[0]
+    np.testing.assert_allclose(lead, PTS[0] - [400.0, 0.0], atol=0.02)
+    assert m.items[3].params == (0.0, 0.0, 0.0, 0.0)
+
+
+@pytest.mark.parametrize("firmware", ["ardupilot", "px4", "generic"])
+def test_hints_per_firmware(firmware):
+    tour, wps, m = _mission(firmware, rho=78.6, home=HOME)
+    path = _path_items(m, wps)
+    for it, r in zip(path, wps.turn_radius):
+        if firmware == "generic":
+            assert (it.param2, it.param3) == (0.0, r)
+        elif firmware == "px4":
+            assert (it.param2, it.param3) == (78.6, 0.0)
+        else:
+            assert (it.param2, it.param3) == (79.0, 0.0)
+    if firmware != "ardupilot":
+        assert m.items[0].command == M.MAV_CMD_NAV_TAKEOFF and m.items[0].current == 1
+        # PX4/generic take off towards a climb-out point: 60 / tan 15 deg = 223.9 m from home
+        hx, hy = FRAME.to_local(HOME.lat_deg, HOME.lon_deg)
+        d = float(np.hypot(*(_local([m.items[0]])[0] - [hx, hy])))
+        assert d == pytest.approx(60 / math.tan(math.radians(15)), abs=0.05)
+
+
+def test_altitudes_relative_and_per_target():
+    tour = _tour(80.0)
+    wps = sample_tour(tour)
+    v = VehicleModel.from_options("ardupilot", radius_m=80.0)
+    alt = np.array([np.nan, 150.0, np.nan, 60.0, np.nan])
+    m = build(wps, FRAME, v, MissionOptions(altitude_m=100.0), target_alt_m=alt)
+    path = _path_items(m, wps)
+    z = np.array([it.z for it in path])
+    want_t = np.array([100.0, 150.0, 100.0, 60.0, 100.0])
+    np.testing.assert_allclose(z[wps.is_target], want_t)
+    assert all(it.frame == M.MAV_FRAME_GLOBAL_RELATIVE_ALT for it in path)
+    # between targets 0 and 1 the altitude rises linearly with distance along the path
+    sel = (wps.s > 0) & (wps.s < wps.s[wps.target_index == 1][0])
+    expect = 100.0 + 50.0 * wps.s[sel] / wps.s[wps.target_index == 1][0]
+    np.testing.assert_allclose(z[sel], expect, atol=1e-9)
+    assert not any(it.command == M.MAV_CMD_DO_CHANGE_SPEED for it in m.items)  # no airspeed given
+
+
+def test_loiter_end_tangent_and_signed():
+    tour, wps, m = _mission("generic", end="loiter")
+    lo = m.items[-1]
+    assert lo.command == M.MAV_CMD_NAV_LOITER_UNLIM
+    c = _local([lo])[0]
+    last = wps.xy[-1]
+    assert float(np.hypot(*(c - last))) == pytest.approx(80.0, abs=0.02)
+    t = np.array([math.cos(wps.heading[-1]), math.sin(wps.heading[-1])])
+    r = c - last
+    assert abs(float(r @ t)) < 0.05  # entered tangentially
+    left = (t[0] * r[1] - t[1] * r[0]) > 0  # centre on the left = counter-clockwise
+    assert (lo.param3 < 0) == left and abs(lo.param3) == 80.0
+    # turning as the last arc did
+    last_turn = wps.turn_radius[wps.turn_radius != 0][-1]
+    assert (lo.param3 > 0) == (last_turn > 0)
+    m2 = _mission("generic", end="loiter", loiter_clockwise=False)[2]
+    assert m2.items[-1].param3 == -80.0
+
+
+def test_land_end_geometry():
+    tour, wps, m = _mission("ardupilot", end="land", home=HOME, land_heading_rad=0.0)
+    cmds = [it.command for it in m.items[-3:]]
+    assert cmds == [M.MAV_CMD_DO_LAND_START, M.MAV_CMD_NAV_LOITER_TO_ALT, M.MAV_CMD_NAV_LAND]
+    start, loiter, land = m.items[-3:]
+    assert (land.x, land.y) == (473977420, 85455940)
+    touch = _local([land])[0]
+    a = _local([start])[0]
+    np.testing.assert_allclose(a, touch - [400.0, 0.0], atol=0.05)  # 10 x 40 m approach, heading east
+    c = _local([loiter])[0]
+    assert abs(c[1] - touch[1]) == pytest.approx(80.0, abs=0.05)  # circle tangent to the approach line
+    assert c[0] == pytest.approx(a[0], abs=0.05)
+    assert loiter.z == 40.0 and loiter.param1 == 1.0 and abs(loiter.param2) == 80.0
+    # CCW (negative) when the centre is left (north) of an eastbound approach
+    assert (loiter.param2 < 0) == (c[1] > touch[1])
+
+
+def test_land_needs_home_and_bad_options():
+    with pytest.raises(InputError, match="--home"):
+        _mission("ardupilot", end="land")
+    with pytest.raises(InputError, match="mission end"):
+        _mission("ardupilot", end="crash")
+    with pytest.raises(InputError, match="altitude"):
+        _mission("ardupilot", altitude_m=-5.0)
+
+
+def _triple_radius(p):
+    a, b, c = p[:-2], p[1:-1], p[2:]
+    ab, bc, ca = (np.hypot(*(b - a).T), np.hypot(*(c - b).T), np.hypot(*(a - c).T))
+    cross = np.abs((b - a)[:, 0] * (c - a)[:, 1] - (b - a)[:, 1] * (c - a)[:, 0])
+    with np.errstate(divide="ignore"):
+        return np.where(cross > 1e-12, ab * bc * ca / (2 * cross), np.inf)
+
+
+@pytest.mark.parametrize("firmware", ["ardupilot", "generic"])
+def test_fidelity_of_written_plan(firmware):
+    """Read the .plan's lat/lon back (plain JSON), to the local plane: within tolerance of
+    the planned path, through every target, turns no tighter than rho."""
+    from uavmission.formats.plan import write_plan
+
+    tol = 1.0
+    tour, wps, m = _mission(firmware, tol=tol, home=HOME)
+    doc = json.loads(write_plan(m))
+    items = doc["mission"]["items"]
+    wp = [it for it in items if it["command"] == M.MAV_CMD_NAV_WAYPOINT][-len(wps):]
+    lat = np.array([it["params"][4] for it in wp])
+    lon = np.array([it["params"][5] for it in wp])
+    x, y = FRAME.to_local(lat, lon)
+    poly = np.column_stack([x, y])
+    dense = np.vstack([leg.sample(0.25)[:, :2] for leg in tour.legs])
+
+    def seg_dist(p, a, b):
+        d = b - a
+        t = np.clip(((p - a) @ d) / float(d @ d), 0, 1)
+        return np.hypot(*(p - (a + t[:, None] * d)).T)
+
+    dist = np.min(np.stack([seg_dist(dense, poly[i], poly[i + 1]) for i in range(len(poly) - 1)]), axis=0)
+    assert dist.max() <= tol + 0.03  # + the 1e-7 deg wire rounding
+    for k, target in enumerate(PTS):
+        assert float(np.min(np.hypot(*(poly - target).T))) < 0.02, f"target {k}"
+    r = _triple_radius(poly)
+    assert r.min() >= 0.97 * tour.rho
+
+
+def test_recorded_lead_in_geometry():
+    """The recorded flights' lead-in: 400 m straight ending at T1 on the planned T1 heading."""
+    from pathlib import Path
+    doc = json.loads((Path(__file__).parent / "fixtures" / "mission" / "dubins_r080_acc80.mission.json").read_text())
+    lead = next(it for it in doc["items"] if it["role"] == "leadin")
+    t1 = next(it for it in doc["items"] if it["role"] == "T1")
+    # the recording's headings_deg are degrees CCW from east (58.87 = compass 31.13)
+    h = math.radians(doc["plan"]["headings_deg"][0])
+    frame = LocalFrame(t1["lat"], t1["lon"])
+    legs = (shortest_path((0, 0, h), (300 * math.cos(h), 300 * math.sin(h), h), 80.0),)
+    tour = Tour(points=np.array([[0.0, 0.0], [300 * math.cos(h), 300 * math.sin(h)]]), rho=80.0,
+                headings=np.array([h, h]), legs=legs, method="test")
+    wps = sample_tour(tour)
+    m = build(wps, frame, VehicleModel.from_options("ardupilot", radius_m=80.0), MissionOptions())
+    ours = m.items[2]
+    assert abs(ours.x / 1e7 - lead["lat"]) < 2e-7 and abs(ours.y / 1e7 - lead["lon"]) < 2e-7

@@ -1,0 +1,134 @@
+"""plan_mission end to end, checked against the mission ArduPlane SITL actually flew."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+
+import numpy as np
+import pytest
+
+from uavmission.errors import InputError, MissionTooLargeError, PlanningError
+from uavmission.mavlink import mavlink as M
+from uavmission.pipeline import plan_mission
+from uavmission.targets import Targets
+
+from conftest import FIXTURES
+
+FIX = FIXTURES / "mission"
+
+
+def _recorded_targets() -> Targets:
+    rows = list(csv.DictReader(open(FIX / "sitl_flights_targets.csv")))
+    return Targets.from_lists([float(r["lat"]) for r in rows], [float(r["lon"]) for r in rows],
+                              source="sitl_flights_targets.csv",
+                              locations=[f"line {i + 2}" for i in range(len(rows))])
+
+
+def _seg_dist(p, a, b):
+    d = b - a
+    t = np.clip(((p - a) @ d) / float(d @ d), 0, 1)
+    return np.hypot(*(p - (a + t[:, None] * d)).T)
+
+
+def _poly_dist(p, poly):
+    return np.min(np.stack([_seg_dist(p, poly[i], poly[i + 1]) for i in range(len(poly) - 1)]), axis=0)
+
+
+@pytest.fixture(scope="module")
+def flown():
+    return json.loads((FIX / "dubins_r080_acc80.mission.json").read_text())
+
+
+@pytest.fixture(scope="module")
+def optimal80():
+    return plan_mission(_recorded_targets(), radius_m=80.0, method="optimal", time_budget_s=1.0, end="loiter")
+
+
+def test_reproduces_the_flown_mission(optimal80, flown):
+    """With the flights' rho = 80 the optimal plan IS the mission ArduPlane flew within 4.2 m:
+    same length, same lead-in, waypoint polylines within 2 cm of each other both ways."""
+    pm = optimal80
+    assert pm.tour.length == pytest.approx(flown["plan"]["dp_length"], abs=0.05)
+    assert pm.tour.lower_bound <= pm.tour.length
+    ours = [it for it in pm.mission.items if it.command == M.MAV_CMD_NAV_WAYPOINT][1:]  # not home
+    theirs = [it for it in flown["items"] if it["command"] == M.MAV_CMD_NAV_WAYPOINT]
+    o = np.column_stack(pm.frame.to_local([it.x / 1e7 for it in ours], [it.y / 1e7 for it in ours]))
+    t = np.column_stack(pm.frame.to_local([it["lat"] for it in theirs], [it["lon"] for it in theirs]))
+    np.testing.assert_allclose(o[0], t[0], atol=0.05)            # the 400 m lead-in point
+    assert _poly_dist(t, o).max() < 0.05 and _poly_dist(o, t).max() < 0.05
+    # the hints the flight used: param2 = rho = 80 on every path waypoint, param3 = 0
+    assert {(it.param2, it.param3) for it in ours[1:]} == {(80.0, 0.0)}
+    assert {it["p2"] for it in theirs if it["role"] != "leadin"} == {80}
+    # take-off as flown: 60 m, pitch 15
+    tk = next(it for it in pm.mission.items if it.command == M.MAV_CMD_NAV_TAKEOFF)
+    assert (tk.z, tk.param1) == (60.0, 15.0)
+
+
+def test_defaults_with_the_flights_parameters():
+    """--airspeed 22 with the parameters in force there (ROLL_LIMIT_DEG 65, NAVL1_PERIOD 15):
+    rho 79 m, param2 79 -- within 1 m of the flown 80/80."""
+    pm = plan_mission(_recorded_targets(), airspeed_mps=22.0, bank_deg=65.0, l1_period_s=15.0, method="approx")
+    assert pm.rho == 79.0 and pm.vehicle.limiting == "L1"
+    wp = [it for it in pm.mission.items if it.command == M.MAV_CMD_NAV_WAYPOINT][2:]
+    assert {it.param2 for it in wp} == {79.0} and {it.param3 for it in wp} == {0.0}
+    speed = next(it for it in pm.mission.items if it.command == M.MAV_CMD_DO_CHANGE_SPEED)
+    assert speed.param2 == 22.0
+
+
+def test_targets_exact_and_in_order():
+    targets = _recorded_targets()
+    pm = plan_mission(targets, radius_m=60.0, method="approx", firmware="px4", altitude_m=120.0)
+    items = [it for it in pm.mission.items if it.command == M.MAV_CMD_NAV_WAYPOINT]
+    w = pm.waypoints
+    path = items[-len(w):]
+    tgt = [path[i] for i in np.flatnonzero(w.is_target)]
+    # exactly the targets, at the wire's 1e-7 degree resolution
+    assert [it.x for it in tgt] == [round(v * 1e7) for v in targets.lat_deg]
+    assert [it.y for it in tgt] == [round(v * 1e7) for v in targets.lon_deg]
+    assert all(it.z == 120.0 for it in tgt)
+    assert pm.mission.firmware == "px4" and pm.mission.items[0].command == M.MAV_CMD_NAV_TAKEOFF
+
+
+def test_max_items_and_too_small():
+    targets = _recorded_targets()
+    pm = plan_mission(targets, radius_m=80.0, method="approx", max_items=60)
+    assert len(pm.mission.items) <= 60 and pm.warnings
+    with pytest.raises((PlanningError, MissionTooLargeError), match="max items is 12"):
+        plan_mission(targets, radius_m=80.0, method="approx", max_items=12)
+
+
+@pytest.mark.parametrize("lat, lon, words", [
+    ([47.4], [8.5], "1 target"),
+    ([47.4, 47.4, 47.41], [8.5, 8.5, 8.51], "line 3 is the same place as line 2"),
+    ([47.4, float("nan")], [8.5, 8.6], "line 3: latitude/longitude is not a finite"),
+    ([47.4, 91.0], [8.5, 8.6], "latitude 91.0"),
+    ([47.4, 47.5], [8.5, 181.0], "longitude 181.0"),
+])
+def test_bad_targets(lat, lon, words):
+    t = Targets.from_lists(lat, lon, source="t.csv", locations=[f"line {i + 2}" for i in range(len(lat))])
+    with pytest.raises(InputError, match=words):
+        plan_mission(t, radius_m=50.0, method="approx")
+
+
+def test_bad_vehicle_and_end():
+    t = _recorded_targets()
+    with pytest.raises(InputError, match="turn radius"):
+        plan_mission(t, radius_m=-1.0)
+    with pytest.raises(InputError, match="mission end"):
+        plan_mission(t, radius_m=50.0, end="ditch")
+    with pytest.raises(InputError, match="--home"):
+        plan_mission(t, radius_m=50.0, method="approx", end="land")
+
+
+def test_land_and_closed():
+    t = _recorded_targets()
+    home = (47.397742, 8.545594, 488.0)
+    pm = plan_mission(t, radius_m=70.0, method="approx", end="land", home=home, land_heading_rad=math.pi / 2)
+    assert [it.command for it in pm.mission.items[-3:]] == [M.MAV_CMD_DO_LAND_START, M.MAV_CMD_NAV_LOITER_TO_ALT,
+                                                             M.MAV_CMD_NAV_LAND]
+    assert pm.mission.home.alt_amsl_m == 488.0
+    pc = plan_mission(t, radius_m=70.0, method="optimal", closed=True, time_budget_s=0.5)
+    w = pc.waypoints
+    assert w.target_index[w.is_target][-1] == 0 and pc.tour.closed

@@ -1,0 +1,228 @@
+"""Every shipped scenario goes up to upload-and-verify against a real autopilot
+stack (MAVSDK 4.x in-process AUTOPILOT with MissionRawServer); the scenario
+format's errors; the naive-vs-Dubins comparison checked against independent
+references (pyproj.Geod distances, MAVSDK's own decoding of the received items)."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from pyproj import Geod
+
+from conftest import ROOT, free_udp_port
+from uavmission.cli import main
+from uavmission.errors import InputError
+from uavmission.link.vehicle_sim import MavsdkVehicle
+from uavmission.mavlink import mavlink
+from uavmission.sitl.run import prepare, run
+from uavmission.sitl.scenario import load_scenario
+
+SCENARIOS = sorted((ROOT / "sitl_scenarios").glob("*.toml"))
+GEOD = Geod(ellps="WGS84")
+REQUIRED = {"survey_line", "zigzag_tight", "closed_loop", "long_route_200", "antimeridian", "landing"}
+
+
+def _fields(it):
+    return (it.seq, it.frame, it.command, it.autocontinue, np.float32(it.param1), np.float32(it.param2),
+            np.float32(it.param3), np.float32(it.param4), it.x, it.y, np.float32(it.z))
+
+
+def test_the_required_scenarios_are_shipped():
+    assert REQUIRED <= {p.stem for p in SCENARIOS}
+    for p in SCENARIOS:
+        sc = load_scenario(p)
+        assert sc.description and len(sc.targets) >= 2
+
+
+@pytest.mark.parametrize("path", SCENARIOS, ids=[p.stem for p in SCENARIOS])
+def test_scenario_uploads_and_verifies_on_mavsdk_autopilot(path):
+    pr = prepare(path)
+    dub = pr.variants[0]
+    assert dub.name == "dubins" and dub.report.ok, dub.report.to_table()
+    port = free_udp_port()
+    with MavsdkVehicle(port) as vehicle:
+        res = run(path, f"udpout:127.0.0.1:{port}", prepared=pr)
+        received = vehicle.wait_mission(timeout_s=10)
+    assert res.uploaded == "dubins" and res.ok, res.notes
+    assert res.prepared.variants[0].upload["verified"] is True
+    # the autopilot holds exactly our items, as MAVSDK decoded them
+    assert [_fields(a) for a in received] == [_fields(b) for b in dub.mission.items]
+    # every target is one of the received waypoints, in order
+    assert len(dub.target_seqs) == len(pr.targets)
+    for seq, la, lo in zip(dub.target_seqs, pr.targets.lat_deg, pr.targets.lon_deg):
+        it = received[seq]
+        assert it.command == mavlink.MAV_CMD_NAV_WAYPOINT
+        assert GEOD.inv(lo, la, it.y / 1e7, it.x / 1e7)[2] < 0.02
+    up = [c for c in res.checks if c.name.startswith("upload")]
+    assert up and up[0].ok is True
+    assert all(c.ok is None for c in res.checks if not c.name.startswith("upload"))  # not flown: not measured
+
+
+def test_long_route_has_200_targets_and_fits_the_ardupilot_budget():
+    pr = prepare(ROOT / "sitl_scenarios" / "long_route_200.toml")
+    assert len(pr.targets) == 200
+    assert 200 < len(pr.variants[0].mission.items) <= 700
+    # the Dubins path through the targets can never be shorter than the straight legs (Geod)
+    t = pr.targets
+    straight = sum(GEOD.inv(t.lon_deg[i], t.lat_deg[i], t.lon_deg[i + 1], t.lat_deg[i + 1])[2] for i in range(199))
+    assert pr.variants[1].planned_length_m == pytest.approx(straight, rel=1e-5)
+    assert pr.variants[0].planned_length_m >= straight
+
+
+def test_naive_mission_is_one_default_waypoint_per_target():
+    pr = prepare(ROOT / "sitl_scenarios" / "zigzag_tight.toml")
+    dub, naive = pr.variants
+    nav = [it for it in naive.mission.items if it.command == mavlink.MAV_CMD_NAV_WAYPOINT][1:]  # [0]: home
+    assert len(nav) == len(pr.targets)
+    for it, la, lo in zip(nav, pr.targets.lat_deg, pr.targets.lon_deg):
+        assert GEOD.inv(lo, la, it.lon_deg, it.lat_deg)[2] < 0.02
+        assert it.params == (0.0, 0.0, 0.0, 0.0)
+    # same skeleton: take-off first, the same end
+    cmds = [it.command for it in naive.mission.items]
+    assert mavlink.MAV_CMD_NAV_TAKEOFF in cmds[:3]
+    assert naive.mission.items[-1].command == dub.mission.items[-1].command
+    # adjacent targets < 2 rho: the straight-leg mission is not flyable, the planned one is
+    t = pr.targets
+    d = [GEOD.inv(t.lon_deg[i], t.lat_deg[i], t.lon_deg[i + 1], t.lat_deg[i + 1])[2] for i in range(len(t) - 1)]
+    assert max(d) < 2 * pr.rho_m
+    assert naive.report.errors and not dub.report.errors
+    assert {"turn-too-tight", "leg-too-short"} & naive.report.codes("error")
+    assert naive.planned_length_m == pytest.approx(sum(d), rel=1e-6)
+    assert dub.planned_length_m > naive.planned_length_m
+
+
+def test_closed_loop_naive_returns_to_the_first_target():
+    pr = prepare(ROOT / "sitl_scenarios" / "closed_loop.toml")
+    nav = [it for it in pr.variants[1].mission.items if it.command == mavlink.MAV_CMD_NAV_WAYPOINT][1:]
+    assert len(nav) == len(pr.targets) + 1
+    assert (nav[-1].x, nav[-1].y) == (nav[0].x, nav[0].y)
+
+
+def test_antimeridian_scenario_plans_short_legs():
+    """Across longitude 180 the legs are a few hundred metres, not 40 000 km."""
+    pr = prepare(ROOT / "sitl_scenarios" / "antimeridian.toml")
+    lon = pr.targets.lon_deg
+    assert lon.max() > 179.9 and lon.min() < -179.9
+    t = pr.targets
+    straight = sum(GEOD.inv(t.lon_deg[i], t.lat_deg[i], t.lon_deg[i + 1], t.lat_deg[i + 1])[2]
+                   for i in range(len(t) - 1))
+    assert straight < 5000
+    assert pr.variants[1].planned_length_m == pytest.approx(straight, rel=1e-5)
+    assert straight <= pr.variants[0].planned_length_m < 1.5 * straight
+
+
+def test_landing_scenario_ends_with_a_landing_at_home():
+    pr = prepare(ROOT / "sitl_scenarios" / "landing.toml")
+    items = pr.variants[0].mission.items
+    cmds = [it.command for it in items]
+    assert cmds[-1] == mavlink.MAV_CMD_NAV_LAND and mavlink.MAV_CMD_DO_LAND_START in cmds
+    land = items[-1]
+    assert GEOD.inv(8.545594, 47.397742, land.lon_deg, land.lat_deg)[2] < 1.0
+
+
+def test_cli_run_json_against_mavsdk(capsys):
+    port = free_udp_port()
+    with MavsdkVehicle(port) as vehicle:
+        rc = main(["sitl", "run", str(ROOT / "sitl_scenarios" / "survey_line.toml"),
+                   "--connect", f"udpout:127.0.0.1:{port}", "--json"])
+        vehicle.wait_mission(timeout_s=5)
+    out = capsys.readouterr().out
+    assert rc == 0
+    doc = json.loads(out)
+    assert doc["uploaded"] == "dubins" and doc["ok"] is True and doc["flown"] is None
+    names = [v["name"] for v in doc["variants"]]
+    assert names == ["dubins", "naive"]
+    assert doc["variants"][0]["upload"]["verified"] is True
+    assert doc["variants"][1]["upload"] is None
+
+
+def test_cli_run_flies_a_mission_file_as_it_is(tmp_path, capsys):
+    """A .plan is uploaded as it is: its waypoints are the targets."""
+    from uavmission.formats import read_mission, write_mission
+    pr = prepare(ROOT / "sitl_scenarios" / "survey_line.toml")
+    plan = tmp_path / "line.plan"
+    write_mission(plan, pr.variants[0].mission)
+    port = free_udp_port()
+    with MavsdkVehicle(port) as vehicle:
+        rc = main(["sitl", "run", str(plan), "--connect", f"udpout:127.0.0.1:{port}"])
+        received = vehicle.wait_mission(timeout_s=5)
+    out = capsys.readouterr().out
+    assert rc == 0, out
+    assert [_fields(a) for a in received] == [_fields(b) for b in read_mission(plan).items]
+    assert "mission" in out and "OK" in out.splitlines()[-1]
+
+
+def test_run_refuses_to_upload_a_mission_with_errors(tmp_path):
+    """The naive zig-zag is not flyable: asked to upload it, the run stops before the link."""
+    res = run(ROOT / "sitl_scenarios" / "zigzag_tight.toml", "udpout:127.0.0.1:9", variant="naive")
+    assert res.uploaded is None and not res.ok
+    assert "validation error" in res.notes[0]
+
+
+def test_no_vehicle_is_a_link_error_exit_1(capsys):
+    from uavmission.errors import LinkError
+    port = free_udp_port()
+    scen = ROOT / "sitl_scenarios" / "survey_line.toml"
+    with pytest.raises(LinkError, match="HEARTBEAT"):
+        run(scen, f"udpout:127.0.0.1:{port}", heartbeat_timeout_s=0.5)
+
+
+# ----------------------------------------------------------------------------- the format
+GOOD = """
+[scenario]
+name = "t"
+[targets]
+points = [[47.40, 8.54], [47.41, 8.55]]
+[vehicle]
+radius_m = 80
+"""
+
+
+@pytest.mark.parametrize("text, needle", [
+    (GOOD.replace("[vehicle]", "[vehicel]"), "unknown table [vehicel]"),
+    (GOOD.replace("radius_m = 80", "radius = 80"), "[vehicle] radius: unknown key"),
+    (GOOD.replace("radius_m = 80", 'radius_m = "80"'), "[vehicle] radius_m: expected int/float"),
+    (GOOD.replace("radius_m = 80", "radius_m = -5"), "[vehicle] radius_m: must be > 0"),
+    (GOOD.replace("radius_m = 80", "bank_deg = 30"), "[vehicle] needs radius_m or airspeed_mps"),
+    (GOOD.replace("[47.40, 8.54], ", "[97.40, 8.54], "), "points[0]: latitude 97.4"),
+    (GOOD.replace("[47.40, 8.54], ", "[47.40], "), "points[0]: expected [lat, lon]"),
+    (GOOD.replace("[47.40, 8.54], ", ""), "needs at least 2"),
+    (GOOD + '[landing]\nend = "land"\n', "needs a [home]"),
+    (GOOD + '[landing]\nend = "ditch"\n', "[landing] end: 'ditch'"),
+    (GOOD + '[plan]\nmethod = "fast"\n', "[plan] method: 'fast'"),
+    (GOOD + "[plan]\nclosed = 1\n", "[plan] closed: expected bool"),
+    (GOOD.replace('name = "t"', 'name = "t"\nfirmware = "inav"'), "[scenario] firmware: 'inav'"),
+    (GOOD.replace("[targets]\n", '[targets]\nfile = "x.csv"\n'), "exactly one of points"),
+    (GOOD.replace("radius_m = 80", "radius_m = 80\nradius_m = 90"), "not valid TOML"),
+    ("\x00\xff", "not"),
+])
+def test_bad_scenarios_are_one_line_exit_2(tmp_path, capsys, text, needle):
+    p = tmp_path / "bad.toml"
+    p.write_bytes(text.encode("latin-1") if text.startswith("\x00") else text.encode())
+    with pytest.raises(InputError) as ei:
+        load_scenario(p)
+    assert needle in str(ei.value) and str(p) in str(ei.value)
+    rc = main(["sitl", "run", str(p), "--connect", "udpout:127.0.0.1:9"])
+    err = capsys.readouterr().err
+    assert rc == 2 and err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_scenario_targets_file_relative_to_the_scenario(tmp_path):
+    (tmp_path / "t").mkdir()
+    (tmp_path / "t" / "pts.csv").write_text("lat,lon\n47.40,8.54\n47.41,8.55\n47.40,8.56\n")
+    p = tmp_path / "s.toml"
+    p.write_text('[targets]\nfile = "t/pts.csv"\n[vehicle]\nairspeed_mps = 20\nbank_deg = 30\n'
+                 '[plan]\nstart_heading_deg = 90\n[expect]\nmax_miss_m = 3\n')
+    sc = load_scenario(p)
+    assert len(sc.targets) == 3 and sc.name == "s" and sc.expect.max_miss_m == 3
+    kw = sc.plan_kwargs()
+    assert kw["start_heading_rad"] == pytest.approx(0.0, abs=1e-12)   # compass 90 = east = 0 rad CCW
+    assert kw["airspeed_mps"] == 20 and kw["bank_deg"] == 30 and kw["radius_m"] is None
+    missing = tmp_path / "m.toml"
+    missing.write_text('[targets]\nfile = "nope.csv"\n[vehicle]\nradius_m = 50\n')
+    with pytest.raises(InputError, match="nope.csv"):
+        load_scenario(missing)

@@ -1,0 +1,172 @@
+"""``uavmission bench paper``: the seed paper's Table 1, reproduced.
+
+For n = 12, 15, ..., 30 it draws ``--instances`` instances of the paper's family
+(``bench.instances.paper_instance``: rho = 100 m, points uniform in a 1000 m
+square, adjacent points >= 2 rho apart), plans each with the approximation
+(epsilon = 1e-4, ``lower_bound=False``), computes the 32-interval Dubins
+interval lower bound separately, and prints per n: the theoretical factor
+1 + pi/3, the max and average a-posteriori ratio UB/LB (tour length / bound),
+the paper's numbers beside them, and the median wall time per instance of the
+approximation alone and of the bound alone.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .._io import atomic_write
+from ..errors import InputError
+from .instances import PAPER_RHO_M, PAPER_SIZES, instances
+
+#: Table 1 of Rathinam & Khargonekar: n -> (max, average) a-posteriori bound
+PAPER_TABLE = {12: (1.27, 1.09), 15: (1.25, 1.09), 18: (1.24, 1.11), 21: (1.22, 1.11),
+               24: (1.24, 1.11), 27: (1.23, 1.13), 30: (1.20, 1.12)}
+THEORETICAL = 1.0 + math.pi / 3.0
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--instances", type=int, default=100, metavar="N",
+                        help="instances per number of points (default 100, as the paper)")
+    parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    parser.add_argument("--intervals", type=int, default=32, metavar="K",
+                        help="heading intervals per point for the lower bound (default 32)")
+    parser.add_argument("--epsilon", type=float, default=1e-4,
+                        help="three-point tolerance (default 1e-4, as the paper)")
+    parser.add_argument("--sizes", type=str, default=",".join(map(str, PAPER_SIZES)),
+                        help="comma-separated numbers of points (default 12,15,...,30)")
+    parser.add_argument("--with-optimal", action="store_true",
+                        help="also run the certified optimal planner (gap 1e-3) per instance and "
+                             "report approx / optimum and the 32-interval bound's slack")
+    parser.add_argument("--json", metavar="FILE", default=None, help="also write the results as JSON")
+
+
+def _sizes(text: str) -> list[int]:
+    try:
+        sizes = [int(s) for s in text.split(",") if s.strip()]
+    except ValueError:
+        raise InputError(f"--sizes must be comma-separated integers, got {text!r}") from None
+    if not sizes or min(sizes) < 2:
+        raise InputError(f"--sizes must list numbers of points >= 2, got {text!r}")
+    return sizes
+
+
+def measure(n: int, count: int, seed: int, intervals: int = 32, epsilon: float = 1e-4,
+            with_optimal: bool = False) -> dict:
+    """Ratios and timings for ``count`` paper instances with n points.
+
+    with_optimal: also certify each instance with ``plan_tour(method="optimal")``;
+    ``opt_ratios`` = approx length / the optimal planner's certified lower bound
+    (>= the true approx/OPT ratio, by at most its gap) and ``bound_slack`` =
+    the k-interval bound / that certified bound.
+    """
+    from ..plan.approx import plan_approx
+    from ..plan.bound import interval_bound, uniform_partition
+
+    part = uniform_partition(intervals)
+    ratios, t_approx, t_bound, lengths, bounds = [], [], [], [], []
+    opt_ratios, slack, opt_lbs, opt_gaps = [], [], [], []
+    for pts in instances("paper", n, count, seed):
+        t0 = time.perf_counter()
+        tour = plan_approx(pts, PAPER_RHO_M, epsilon=epsilon, lower_bound=False)
+        t1 = time.perf_counter()
+        lb = interval_bound(pts, PAPER_RHO_M, [part] * n).value
+        t2 = time.perf_counter()
+        t_approx.append(t1 - t0)
+        t_bound.append(t2 - t1)
+        lengths.append(tour.length)
+        bounds.append(lb)
+        ratios.append(tour.length / lb)
+        if with_optimal:
+            from ..plan import plan_tour
+            opt = plan_tour(pts, PAPER_RHO_M, method="optimal", gap=1e-3)
+            opt_lbs.append(opt.lower_bound)
+            opt_gaps.append(opt.gap)
+            opt_ratios.append(tour.length / opt.lower_bound)
+            slack.append(lb / opt.lower_bound)
+    r = np.array(ratios)
+    extra = {}
+    if with_optimal:
+        extra = {"max_opt_ratio": float(np.max(opt_ratios)), "avg_opt_ratio": float(np.mean(opt_ratios)),
+                 "avg_bound_slack": float(np.mean(slack)), "min_bound_slack": float(np.min(slack)),
+                 "max_opt_gap": float(np.max(opt_gaps)), "opt_ratios": opt_ratios,
+                 "opt_lower_bounds_m": opt_lbs}
+    return {"n": n, "instances": count, "theoretical": THEORETICAL,
+            "max_ratio": float(r.max()), "avg_ratio": float(r.mean()),
+            "paper_max": PAPER_TABLE.get(n, (None, None))[0],
+            "paper_avg": PAPER_TABLE.get(n, (None, None))[1],
+            "approx_ms_median": 1e3 * float(np.median(t_approx)),
+            "approx_ms_max": 1e3 * float(np.max(t_approx)),
+            "bound_ms_median": 1e3 * float(np.median(t_bound)),
+            "bound_ms_max": 1e3 * float(np.max(t_bound)),
+            "ratios": [float(x) for x in r], "lengths_m": lengths, "bounds_m": bounds, **extra}
+
+
+def _warm_up(intervals: int) -> None:
+    """Compile/load the numba kernels once so the first row is not charged for it."""
+    from ..plan.approx import plan_approx
+    from ..plan.bound import interval_bound, uniform_partition
+    pts = instances("paper", 6, 1, 12345)[0]
+    plan_approx(pts, PAPER_RHO_M, lower_bound=False)
+    interval_bound(pts, PAPER_RHO_M, [uniform_partition(intervals)] * 6)
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.instances < 1:
+        raise InputError(f"--instances must be >= 1, got {args.instances}")
+    if args.intervals < 1:
+        raise InputError(f"--intervals must be >= 1, got {args.intervals}")
+    if not (args.epsilon > 0 and math.isfinite(args.epsilon)):
+        raise InputError(f"--epsilon must be a finite number > 0, got {args.epsilon}")
+    sizes = _sizes(args.sizes)
+    if args.json:  # fail before minutes of work, not after
+        folder = Path(args.json).parent
+        if not (folder if str(folder) else Path(".")).is_dir():
+            raise InputError(f"{args.json}: output folder {folder} does not exist")
+    _warm_up(args.intervals)
+    out = sys.stdout
+    out.write(f"Seed paper Table 1: {args.instances} instances per n, rho = {PAPER_RHO_M:g} m, "
+              f"1000 m square, adjacent >= 2 rho, eps = {args.epsilon:g}, "
+              f"{args.intervals}-interval bound, seed {args.seed}\n")
+    head = (f"{'n':>3} {'theory':>6} {'max UB/LB':>9} {'(paper)':>7} {'avg UB/LB':>9} {'(paper)':>7}"
+            f" {'approx ms':>9} {'bound ms':>8}")
+    if args.with_optimal:
+        head += f" {'max UB/OPT':>10} {'avg UB/OPT':>10} {'LB/OPT':>7}"
+    out.write(head + "\n" + "-" * len(head) + "\n")
+    rows = []
+    for n in sizes:
+        row = measure(n, args.instances, args.seed, args.intervals, args.epsilon, args.with_optimal)
+        rows.append(row)
+        pm = f"{row['paper_max']:.2f}" if row["paper_max"] is not None else "-"
+        pa = f"{row['paper_avg']:.2f}" if row["paper_avg"] is not None else "-"
+        out.write(f"{n:>3} {THEORETICAL:>6.3f} {row['max_ratio']:>9.3f} {pm:>7} "
+                  f"{row['avg_ratio']:>9.3f} {pa:>7} {row['approx_ms_median']:>9.2f} "
+                  f"{row['bound_ms_median']:>8.2f}")
+        if args.with_optimal:
+            out.write(f" {row['max_opt_ratio']:>10.3f} {row['avg_opt_ratio']:>10.3f} "
+                      f"{row['avg_bound_slack']:>7.3f}")
+        out.write("\n")
+        out.flush()
+    out.write("times: median wall time per instance (approx: lower_bound=False; bound: "
+              f"{args.intervals} intervals alone)\n")
+    if args.with_optimal:
+        out.write("UB/OPT: approx length / the optimal planner's certified lower bound (gap 1e-3); "
+                  f"LB/OPT: mean of the {args.intervals}-interval bound / that bound\n")
+    if args.json:
+        doc = {"benchmark": "paper", "seed": args.seed, "instances": args.instances,
+               "intervals": args.intervals, "epsilon": args.epsilon,
+               "machine": {"python": platform.python_version(), "machine": platform.machine(),
+                           "platform": platform.platform()},
+               "rows": rows}
+        try:
+            atomic_write(args.json, json.dumps(doc, indent=1) + "\n")
+        except OSError as exc:
+            raise InputError(f"{args.json}: cannot write: {exc.strerror or exc}") from None
+    return 0
