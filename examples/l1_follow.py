@@ -41,9 +41,9 @@ def _cross(a, b):
     return a[0] * b[1] - a[1] * b[0]
 
 
-def fly(waypoints_en, acceptance_m, start_en, start_heading_rad, *, airspeed=22.0, roll_limit_deg=65.0,
-        l1_period=15.0, l1_damping=0.75, wp_radius=50.0, tau_s=0.5, roll_rate_dps=90.0, dt=0.02,
-        max_time_s=900.0):
+def fly(waypoints_en, acceptance_m, start_en, start_heading_rad, *, airspeed=23.2, roll_limit_deg=65.0,
+        l1_period=15.0, l1_damping=0.75, wp_radius=50.0, tau_s=1.0, roll_rate_dps=45.0, dt=0.02,
+        nav_hz=10.0, max_time_s=900.0):
     """Track (k, 2) east/north metres of the model flying ``waypoints_en`` (m, 2) in order.
 
     ``acceptance_m``: per-waypoint param2 (0: ArduPlane's turn-distance default).
@@ -69,7 +69,19 @@ def fly(waypoints_en, acceptance_m, start_en, start_heading_rad, *, airspeed=22.
     k = 0
     track = [pos.copy()]
     t = 0.0
+    nav_every = max(1, int(round(1.0 / (nav_hz * dt))))
+    step = 0
+    phi_cmd = 0.0
     while k < len(wps) and t < max_time_s:
+        step += 1
+        if (step - 1) % nav_every:
+            dphi = max(-rate * dt, min(rate * dt, (phi_cmd - phi) * dt / tau_s))
+            phi += dphi
+            psi += G * math.tan(phi) / V * dt
+            pos = pos + V * dt * np.array([math.sin(psi), math.cos(psi)])
+            track.append(pos.copy())
+            t += dt
+            continue
         A, B = prev, wps[k]
         # vectors in (north, east) like ArduPilot's location_diff
         def ne(v):
@@ -190,12 +202,16 @@ def main() -> int:
     from uavmission.pipeline import plan_mission
     targets = read_targets(str(flights / "targets.csv"))
     print("our missions on the recorded targets (optimal, end loiter), model misses mean / max (m)")
-    for label, kw in (("defaults, SITL params (rho 79)", dict(airspeed_mps=22, bank_deg=65, l1_period_s=15)),
-                      ("--radius 80", dict(radius_m=80)), ("--radius 60", dict(radius_m=60)),
-                      ("--radius 40", dict(radius_m=40)), ("--radius 120", dict(radius_m=120))):
+    base = None
+    for label, kw in (("--radius 80 (as flown)", dict(radius_m=80)),
+                      ("defaults, SITL params (rho 79)", dict(airspeed_mps=22, bank_deg=65, l1_period_s=15)),
+                      ("--radius 60", dict(radius_m=60)), ("--radius 40", dict(radius_m=40)),
+                      ("--radius 100", dict(radius_m=100)), ("--radius 120", dict(radius_m=120))):
         pm = plan_mission(targets, method="optimal", time_budget_s=2.0, end="loiter", **kw)
         m = fly_planned(pm)
-        print(f"  {label:32s} rho {pm.rho:6.1f}  {m.mean():5.1f} / {m.max():5.1f}")
+        base = m if base is None else base
+        print(f"  {label:32s} rho {pm.rho:6.1f}  {m.mean():5.1f} / {m.max():5.1f}   "
+              f"largest per-target change vs rho 80: {np.abs(m - base).max():4.1f}")
     return 0
 
 

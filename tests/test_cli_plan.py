@@ -84,9 +84,10 @@ def test_plan_all_outputs_read_by_real_readers(capsys, tmp_path, targets, ardupi
     from uavmission.formats import read_targets
     from uavmission.pipeline import plan_mission
 
-    out = {k: tmp_path / f"m.{k}" for k in ("plan", "waypoints", "png", "param")}
+    out = {k: tmp_path / f"m.{k}" for k in ("plan", "waypoints", "png", "param", "geojson", "kml")}
     code, stdout, err = run(capsys, "plan", targets, "-o", out["plan"], "--waypoints", out["waypoints"],
-                            "--plot", out["png"], "--params", out["param"], "--airspeed", 22, "--bank", 65,
+                            "--plot", out["png"], "--params", out["param"], "--geojson", out["geojson"],
+                            "--kml", out["kml"], "--airspeed", 22, "--bank", 65,
                             "--l1-period", 15, "--end", "loiter", "--json", *FAST)
     assert code == 0, err
     summary = json.loads(stdout)
@@ -112,6 +113,16 @@ def test_plan_all_outputs_read_by_real_readers(capsys, tmp_path, targets, ardupi
     assert p.load(str(out["param"]))
     assert (p["ROLL_LIMIT_DEG"], p["NAVL1_PERIOD"], p["WP_LOITER_RAD"], p["AIRSPEED_CRUISE"]) == (65, 15, 79, 22)
     assert out["png"].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # the maps parse (json / ElementTree) and hold the targets at their positions
+    import xml.etree.ElementTree as ET
+    gj = json.loads(out["geojson"].read_text())
+    pts = [f["geometry"]["coordinates"] for f in gj["features"] if f["geometry"]["type"] == "Point"
+           and f["properties"].get("layer") == "targets"]
+    want = read_targets(targets)
+    assert len(pts) == len(want)
+    np.testing.assert_allclose([[p[1], p[0]] for p in pts], np.column_stack([want.lat_deg, want.lon_deg]),
+                               atol=2e-8)
+    assert ET.parse(out["kml"]).getroot().tag.endswith("kml")
 
 
 def test_default_method_is_optimal(capsys, tmp_path, targets):
@@ -123,10 +134,22 @@ def test_default_method_is_optimal(capsys, tmp_path, targets):
 
 
 def test_px4_plan_and_params(capsys, tmp_path, targets):
+    from uavmission.formats import read_targets
+    from uavmission.pipeline import plan_mission
+
     plan, params = tmp_path / "p.plan", tmp_path / "p.params"
     code, _, err = run(capsys, "plan", targets, "-o", plan, "--params", params, "--airspeed", 18,
-                       "--firmware", "px4", "--takeoff-heading", 90, *FAST)
+                       "--firmware", "px4", "--takeoff-heading", 90, "--end", "land", "--home",
+                       "47.397742,8.545594,488", *FAST)
     assert code == 0, err
+    ours = plan_mission(read_targets(targets), airspeed_mps=18, firmware="px4", end="land", method="approx",
+                        takeoff_heading_rad=0.0, home=(47.397742, 8.545594, 488)).mission
+    imp = Importer(M.MAV_AUTOPILOT_PX4)
+    try:  # MAVSDK with a PX4 System: exactly our items, no home inserted
+        res = imp.raw.import_qgroundcontrol_mission_from_string(plan.read_text())
+        _same_items(ours.items, res.mission_items)
+    finally:
+        imp.sdk.destroy()
     doc = json.loads(plan.read_text())
     assert doc["mission"]["firmwareType"] == M.MAV_AUTOPILOT_PX4
     assert doc["mission"]["items"][0]["command"] == M.MAV_CMD_NAV_TAKEOFF
@@ -134,6 +157,27 @@ def test_px4_plan_and_params(capsys, tmp_path, targets):
     vals = {r[2]: float(r[3]) for r in rows}
     rho = 1.2 * 18 ** 2 / (9.80665 * math.tan(math.radians(50)))
     assert vals["FW_R_LIM"] == 50.0 and vals["NAV_LOITER_RAD"] == pytest.approx(rho, abs=1e-5)
+
+
+def test_replan_a_straight_line_mission(capsys, tmp_path, targets):
+    """A .waypoints with one waypoint per target (home first) is re-planned through the same targets."""
+    from uavmission.formats import read_targets
+    from uavmission.formats.wpl import write_wpl
+    from uavmission.mission import Home, Mission, MissionItem
+
+    t = read_targets(targets)
+    items = [MissionItem.at(0, M.MAV_CMD_NAV_WAYPOINT, 47.397742, 8.545594, 488.0, frame=M.MAV_FRAME_GLOBAL)]
+    items += [MissionItem.at(i + 1, M.MAV_CMD_NAV_WAYPOINT, a, b, 100.0) for i, (a, b) in
+              enumerate(zip(t.lat_deg, t.lon_deg))]
+    naive = tmp_path / "naive.waypoints"
+    naive.write_text(write_wpl(Mission(items=tuple(items), home=Home(47.397742, 8.545594, 488.0))))
+    code, stdout, err = run(capsys, "plan", naive, "-o", tmp_path / "dubins.plan", "--radius", 80, "--json", *FAST)
+    assert code == 0, err
+    s = json.loads(stdout)
+    assert s["targets"] == len(t) and s["turn_radius_m"] == 80.0
+    doc = json.loads((tmp_path / "dubins.plan").read_text())
+    pos = {(round(it["params"][4] * 1e7), round(it["params"][5] * 1e7)) for it in doc["mission"]["items"]}
+    assert all((round(a * 1e7), round(b * 1e7)) in pos for a, b in zip(t.lat_deg, t.lon_deg))
 
 
 def _write(tmp_path, name, text):

@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from conftest import stress_size
 from test_dubins_reference import WORDS as REF_WORDS, integrate, pose_error, textbook_words
 from uavmission.dubins import (
     WORDS, DubinsPath, length_matrices, length_matrix, shortest_length, shortest_path, word_length,
@@ -62,6 +63,21 @@ def test_random_pairs_match_textbook_words(rho):
         assert np.array_equal(np.isfinite(mine), fin) or np.mean(np.isfinite(mine) != fin) < 1e-4, w
         both = fin & np.isfinite(mine)
         assert np.allclose(mine[both], ref[i][both], rtol=1e-9, atol=1e-9 * rho), w
+
+
+@pytest.mark.stress
+def test_random_pairs_stress():
+    """Like the 10^5 test, sized by ``stress_size`` (``make stress``: 10^7 pairs)."""
+    rng = np.random.default_rng(99)
+    n_total = stress_size(100_000, 10_000_000)
+    for start in range(0, n_total, 500_000):
+        n = min(500_000, n_total - start)
+        rho = float(rng.uniform(0.5, 80))
+        q0, q1 = random_pairs(rng, n, rho)
+        _, ref = textbook_words(q0, q1, rho)
+        got = shortest_length(q0, q1, rho)
+        best = ref.min(axis=0)
+        assert np.all(np.abs(got - best) <= 1e-9 * (rho + best))
 
 
 def test_ccc_words_never_win_beyond_4rho():
@@ -295,3 +311,38 @@ def test_bad_shapes_and_words():
         word_length((0, 0, 0), (1, 1, 1), 1.0, "SSS")
     with pytest.raises(ValueError, match="one pose pair"):
         shortest_path(np.zeros((2, 3)), np.zeros(3), 1.0)
+
+
+@pytest.mark.parametrize("p1", [(700.0, -300.0), (3.0, 5.0)])
+def test_large_length_matrix_runs_parallel_and_agrees(p1):
+    # 130 x 130 >= PARALLEL_MIN_PATHS: the multi-core kernel
+    from uavmission.dubins import PARALLEL_MIN_PATHS
+    h = np.linspace(-np.pi, np.pi, 130, endpoint=False)
+    assert h.size ** 2 >= PARALLEL_MIN_PATHS
+    M = length_matrix((0.0, 0.0), p1, h, h, 2.0)
+    H0, H1 = np.meshgrid(h, h, indexing="ij")
+    z = np.zeros(H0.size)
+    got = shortest_length(np.column_stack([z, z, H0.ravel()]),
+                          np.column_stack([z + p1[0], z + p1[1], H1.ravel()]), 2.0)
+    assert np.array_equal(M.ravel(), got)
+    _, ref = textbook_words(np.column_stack([z, z, H0.ravel()]),
+                            np.column_stack([z + p1[0], z + p1[1], H1.ravel()]), 2.0)
+    assert np.allclose(M.ravel(), ref.min(axis=0), rtol=1e-9, atol=1e-9)
+
+
+@pytest.mark.parametrize("delta_psi", [5e-10, -5e-10, 3e-9, 1e-7])
+@pytest.mark.parametrize("dh", [0.0, 1.0, 4.0])
+def test_lsl_arcs_agree_with_lsl_length_at_the_sweep_edge(delta_psi, dh):
+    # the LSL centre line points delta_psi beside the start heading, 100 rho long:
+    # the length and the arcs must make the same loop / no-loop decision
+    from uavmission.dubins import kernel as K
+    h0, h1 = 0.3, 0.3 + dh
+    L0 = np.array([-math.sin(h0), math.cos(h0)])
+    L1 = L0 + 100 * np.array([math.cos(h0 - delta_psi), math.sin(h0 - delta_psi)])
+    goal = L1 + np.array([math.sin(h1), -math.cos(h1)])
+    args = (goal[0], goal[1], h0, h1, math.sin(h0), math.cos(h0), math.sin(h1), math.cos(h1))
+    t, p, q = K._word_arcs(0, *args)
+    length = float(word_length((0, 0, h0), (goal[0], goal[1], h1), 1.0, "LSL"))
+    assert abs(t + p + q - length) < 1e-9
+    end, _ = integrate((0, 0, h0), "LSL", (t, p, q), 1.0, steps_per_rho=2000)
+    assert pose_error(end, (goal[0], goal[1], h1)) < 1e-6

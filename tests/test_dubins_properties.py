@@ -8,6 +8,7 @@ import math
 import numpy as np
 from hypothesis import given, settings, strategies as st
 
+from conftest import FULL_STRESS, stress_size
 from test_dubins_reference import integrate, pose_error
 from uavmission.dubins import length_matrix, shortest_length, shortest_path
 
@@ -17,7 +18,9 @@ pose = st.tuples(coord, coord, heading)
 radius = st.floats(0.5, 50, allow_nan=False)
 angle = st.floats(-math.pi, math.pi, allow_nan=False)
 
-SETTINGS = settings(max_examples=300, deadline=None)
+#: derandomized: the same examples on every run (reproducible CI); ``make stress``
+#: runs the properties with many more, random examples
+SETTINGS = settings(max_examples=stress_size(300, 20_000), deadline=None, derandomize=not FULL_STRESS)
 
 
 def close(a, b, scale):
@@ -80,7 +83,7 @@ def test_bounds_and_path_end(q0, q1, rho):
     assert pose_error(end, q1) < 1e-4 * rho
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=40, deadline=None, derandomize=True)
 @given(st.tuples(coord, coord), st.tuples(coord, coord), radius, st.integers(1, 12), st.integers(1, 12))
 def test_length_matrix_equals_pairs(p0, p1, rho, k0, k1):
     h0 = np.linspace(0, 2 * np.pi, k0, endpoint=False)

@@ -100,7 +100,7 @@ def test_altitudes_relative_and_per_target():
     # between targets 0 and 1 the altitude rises linearly with distance along the path
     sel = (wps.s > 0) & (wps.s < wps.s[wps.target_index == 1][0])
     expect = 100.0 + 50.0 * wps.s[sel] / wps.s[wps.target_index == 1][0]
-    np.testing.assert_allclose(z[sel], expect, atol=1e-9)
+    np.testing.assert_allclose(z[sel], expect, atol=0.005)
     assert not any(it.command == M.MAV_CMD_DO_CHANGE_SPEED for it in m.items)  # no airspeed given
 
 

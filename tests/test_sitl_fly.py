@@ -13,7 +13,6 @@ ArduPlane SITL (tests/fixtures/sitl/auto_flight.tlog).
 from __future__ import annotations
 
 import json
-import math
 import threading
 import time
 
@@ -238,7 +237,10 @@ max_upload_s = 10.0
 """
 
 
-def test_sitl_run_fly_against_the_peer(tmp_path, capsys):
+def test_sitl_run_fly_against_the_peer(tmp_path, capsys, monkeypatch):
+    import functools
+    import uavmission.sitl.fly as fly
+    monkeypatch.setattr(fly, "FlyOptions", functools.partial(FlyOptions, settle_s=0.3))
     scen = tmp_path / "peer.toml"
     scen.write_text(SCENARIO)
     tlog, png = tmp_path / "flight.tlog", tmp_path / "flight.png"
@@ -286,7 +288,8 @@ def _mission(n_wp=3):
 def _flight(port, firmware="ardupilot", **opt):
     link = Link(f"udpout:127.0.0.1:{port}")
     ts, tc = link.wait_vehicle(5)
-    options = FlyOptions(**{"arm_timeout_s": 10, "command_timeout_s": 0.5, "confirm_timeout_s": 1.0, **opt})
+    options = FlyOptions(**{"arm_timeout_s": 10, "arm_retry_s": 0.2, "command_timeout_s": 0.5,
+                            "confirm_timeout_s": 1.0, "settle_s": 0.2, **opt})
     notes = []
     return link, Flight(link, ts, tc, firmware, options, notes.append), notes
 
@@ -359,3 +362,28 @@ def test_px4_is_put_in_mission_mode_before_arming():
     assert order[0] == (mavlink.MAV_CMD_DO_SET_MODE, base, main_mode, sub_mode)
     assert order[1][:2] == (mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1.0)
     assert (mavlink.MAV_CMD_DO_SET_MISSION_CURRENT, 0.0) in [c[:2] for c in peer.commands]
+
+
+def test_fly_naive_after_dubins_scores_both_side_by_side(tmp_path, monkeypatch):
+    import functools
+    import uavmission.sitl.fly as fly
+    from uavmission.sitl.run import format_run, run
+    monkeypatch.setattr(fly, "FlyOptions", functools.partial(FlyOptions, settle_s=0.3))
+    scen = tmp_path / "peer.toml"
+    scen.write_text(SCENARIO)
+    port = free_udp_port()
+    with PeerVehicle(port) as peer:
+        res = run(scen, f"udpout:127.0.0.1:{port}", fly=True, also_fly_other=True)
+        held = list(peer.items)
+        commands = list(peer.commands)
+    dub, naive = res.prepared.variants
+    assert res.flown == "dubins" and dub.score is not None and naive.score is not None
+    assert naive.upload["verified"] is True
+    assert [(it.command, it.x, it.y) for it in held] == [(it.command, it.x, it.y) for it in naive.mission.items]
+    # the second mission was started from the air at its first target, not re-armed
+    assert commands.count((mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1.0, 0.0, 0.0)) == 1
+    assert (mavlink.MAV_CMD_DO_SET_MISSION_CURRENT, float(naive.target_seqs[0])) in [c[:2] for c in commands]
+    assert len(naive.score.targets) == 3 and naive.score.miss_max_m < 0.05
+    text = format_run(res)
+    row = next(line for line in text.splitlines() if line.strip().startswith("miss max m"))
+    assert len(row.split()) == 5 and "-" not in row.split()[3:]

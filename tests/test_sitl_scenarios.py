@@ -6,8 +6,6 @@ references (pyproj.Geod distances, MAVSDK's own decoding of the received items).
 from __future__ import annotations
 
 import json
-import math
-from pathlib import Path
 
 import numpy as np
 import pytest

@@ -73,8 +73,7 @@ def test_flights_table_reproduced_to_half_a_metre(flights, name):
 def test_naive_planned_is_straight_legs_without_plan(flights):
     """The naive row is measured 'from the straight legs': with no --plan the score uses them."""
     log, _ = flights["naive"]
-    t = load_targets(FLIGHTS / "targets.csv") if _targets_csv_readable() else load_targets(
-        FLIGHTS / "naive.mission.json")
+    t = load_targets(FLIGHTS / "targets.csv")
     sc = score_log(log, t.lat_deg, t.lon_deg, t.names)
     assert sc.planned_source.startswith("straight legs")
     # the legs' length straight from pyproj.Geod (independent of our frame)
@@ -82,14 +81,6 @@ def test_naive_planned_is_straight_legs_without_plan(flights):
     assert sc.planned_m == pytest.approx(geo, abs=0.05)
     assert sc.planned_m == pytest.approx(3465, abs=1.0)
     assert sc.deviation_max_m == pytest.approx(74.8, abs=0.5)
-
-
-def _targets_csv_readable() -> bool:
-    try:
-        load_targets(FLIGHTS / "targets.csv")
-    except (NotImplementedError, ImportError):
-        return False
-    return True
 
 
 def test_dubins_acc80_flies_the_plan_better_than_acc0(flights):

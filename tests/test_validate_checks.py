@@ -425,3 +425,18 @@ def test_report_json_and_table_render():
     assert d["turns"][0]["seq"] == 3
     table = r.to_table()
     assert "turn-too-tight" in table and table.splitlines()[-1].startswith("FAILED")
+
+
+def test_acceptance_radius_must_contain_the_fly_by_turn_on_px4():
+    # a 90 deg corner flown by a 100 m fillet passes 100*(sec 45 - 1) = 41.4 m from the waypoint
+    rho = 100.0
+    miss = rho * (1 / math.cos(math.radians(45.0)) - 1)
+    def with_acc(acc, fw):
+        m = mission_from_xy(corner(90.0, 600.0, 600.0), firmware=fw)
+        seq = 2 if fw == "px4" else 3
+        return validate_mission(_with(m, seq, param2=acc), radius_m=rho)
+    f = with_acc(0.9 * miss, "px4").by_code("wp-not-reached")
+    assert [x.seq for x in f] == [2] and f[0].severity == "warning" and f"{miss:.0f} m" in f[0].message
+    assert not with_acc(1.1 * miss, "px4").by_code("wp-not-reached")
+    assert not with_acc(0.0, "px4").by_code("wp-not-reached")           # 0: the autopilot's default
+    assert not with_acc(0.9 * miss, "ardupilot").by_code("wp-not-reached")   # Plane also passes the line

@@ -181,3 +181,41 @@ def test_recorded_flights_dense_passes_naive_fails(capsys):
     assert main(["validate", str(D / "flights_naive.tlog"), "--radius", "80", "--json"]) == 1
     out = json.loads(capsys.readouterr().out)
     assert out["ok"] is False and out["notes"][0].startswith("mission transfer 2 of 2")
+
+
+@pytest.mark.parametrize("name", GOOD_PLANS[:3] + GOOD_WPL)
+def test_validator_reads_the_same_items_as_the_formats_reader(name):
+    # two readers written apart (formats.read_mission, strict) must agree on every good file
+    import math
+    from uavmission.formats import read_mission
+    theirs = read_mission(D / name)
+    ours, _, _ = load_mission_file(D / name)
+
+    def key(m):
+        return [(it.seq, it.frame, it.command, it.x, it.y, None if not math.isfinite(it.z) else round(it.z, 3),
+                 tuple(None if not math.isfinite(p) else round(p, 4) for p in it.params))
+                for it in list(m.items) + list(m.fence) + list(m.rally)]
+    assert key(ours) == key(theirs)
+    assert ours.firmware == theirs.firmware
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["--bank", "30"], "--bank needs --airspeed"),
+    (["--radius", "50", "--airspeed", "20"], "not allowed with"),
+    (["--radius", "-5"], "positive"),
+    (["--max-items", "0"], "at least 1"),
+    (["--targets", "/nonexistent/targets.csv"], "targets.csv"),
+])
+def test_bad_options_exit_2_with_one_line(argv, words, capsys):
+    try:   # argparse errors leave through SystemExit(2); library errors through main's return
+        code = main(["validate", str(D / "mission_planner_sample.txt")] + argv)
+    except SystemExit as exc:
+        code = exc.code
+    err = capsys.readouterr().err
+    assert code == 2 and words in err and err.count("\n") == 1
+
+
+def test_argparse_errors_exit_2():
+    with pytest.raises(SystemExit) as exc:
+        main(["validate", str(D / "mission_planner_sample.txt"), "--radius", "abc"])
+    assert exc.value.code == 2

@@ -6,10 +6,12 @@ with one line on stderr.
 from __future__ import annotations
 
 import json
+import math
 import os
 import struct
 import tempfile
 
+import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
 from conftest import FIXTURES, stress_size
@@ -178,3 +180,64 @@ def test_small_tlog_is_read(capsys):
 @given(data=mutate_bytes(TLOG))
 def test_tlog_truncated_and_noisy(data, capsys):
     run(data, ".tlog", capsys)
+
+
+# --------------------------------------------------------------------------- random missions
+from uavmission.mission import Home, Mission, MissionItem  # noqa: E402
+
+commands = st.sampled_from([16, 17, 18, 19, 20, 21, 22, 31, 82, 84, 85, 177, 178, 189, 206, 530, 0, 5, 9999, 65535])
+frames = st.sampled_from([0, 2, 3, 5, 6, 10, 11, 1, 8, 99])
+floats = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.sampled_from([0.0, 1.0, -1.0, 80.0]))
+coords = st.one_of(st.integers(-2 ** 31, 2 ** 31 - 1), st.integers(-350_000_000, -349_000_000))
+items = st.builds(lambda seq, c, fr, p, x, y, z: MissionItem(seq=seq, frame=fr, command=c, param1=p[0],
+                                                             param2=p[1], param3=p[2], param4=p[3], x=x, y=y, z=z),
+                  st.integers(0, 12), commands, frames, st.tuples(floats, floats, floats, floats), coords,
+                  st.integers(1_490_000_000, 1_500_000_000), floats)
+
+
+@SETTINGS
+@given(its=st.lists(items, max_size=12), fw=st.sampled_from(["ardupilot", "px4", "generic"]),
+       fence=st.lists(items.map(lambda it: MissionItem(**{**it.__dict__, "command": 5001 + it.seq % 4,
+                                                          "mission_type": 1})), max_size=5),
+       rho=st.one_of(st.none(), st.floats(1.0, 500.0)))
+def test_random_missions_never_crash(its, fw, fence, rho):
+    m = Mission(items=tuple(its), firmware=fw, home=Home(-35.0, 149.0, 500.0), fence=tuple(fence))
+    r = validate_mission(m, radius_m=rho, min_alt_m=10.0, max_alt_m=200.0, max_items=8)
+    json.loads(r.to_json())
+    r.to_table()
+
+
+# --------------------------------------------------------------------------- the fly-by rule, independently
+from pyproj import Geod  # noqa: E402
+from uavmission.validate import validate_mission  # noqa: E402
+from uavmission.mavlink import mavlink as M  # noqa: E402
+
+
+@SETTINGS
+@given(legs=st.lists(st.floats(200.0, 2000.0), min_size=3, max_size=7),
+       turns=st.lists(st.floats(40.0, 170.0).flatmap(lambda a: st.sampled_from([a, -a])), min_size=6, max_size=6),
+       scale=st.sampled_from([1.0, 3.0]))
+def test_fly_by_radius_matches_the_formula_and_scales(legs, turns, scale):
+    """Waypoints laid out with pyproj.Geod.fwd (legs in metres, turns > 36 deg so no arc
+    reading); each turn's implied radius must be min over its legs of L / (tau_j + tau_k)
+    computed here, and scaling every leg by k scales every radius by k."""
+    g = Geod(ellps="WGS84")
+    lat, lon, az = -35.0, 149.0, 30.0
+    pts = [(lat, lon)]
+    for k, L in enumerate(legs):
+        lon, lat, back = g.fwd(lon, lat, az, L * scale)
+        pts.append((lat, lon))
+        # turn relative to the heading on arrival (a geodesic's azimuth drifts along it)
+        az = back + 180.0 + (turns[k % len(turns)] if k < len(legs) - 1 else 0.0)
+    items = [MissionItem.at(0, M.MAV_CMD_NAV_WAYPOINT, -35.0, 149.0, 500.0, frame=M.MAV_FRAME_GLOBAL)]
+    items += [MissionItem.at(k + 1, M.MAV_CMD_NAV_WAYPOINT, la, lo, 100.0) for k, (la, lo) in enumerate(pts)]
+    r = validate_mission(Mission(items=tuple(items), firmware="ardupilot"), radius_m=50.0)
+    n = len(pts)
+    tau = [0.0] + [abs(math.tan(math.radians(turns[k % len(turns)]) / 2)) for k in range(n - 2)] + [0.0]
+    L = [x * scale for x in legs]
+    want = {k + 1: min(L[k - 1] / (tau[k - 1] + tau[k]), L[k] / (tau[k] + tau[k + 1])) for k in range(1, n - 1)}
+    got = {t.seq: t.implied_radius_m for t in r.turns}
+    assert set(got) == set(want)
+    for s in want:
+        assert got[s] == pytest.approx(want[s], rel=2e-3)
+        assert next(t for t in r.turns if t.seq == s).reading == "fly-by"

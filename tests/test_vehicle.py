@@ -98,3 +98,15 @@ def test_hint_placement_per_firmware():
     assert PROFILES["ardupilot"].waypoint_params(0.0, 80.0, on_path=False) == (0.0, 0.0, 0.0, 0.0)
     assert PROFILES["ardupilot"].loiter_radius(78.6, clockwise=False) == -79.0
     assert PROFILES["generic"].loiter_radius(78.6, clockwise=True) == 78.6
+
+
+def test_ardupilot_lookahead_is_min_of_rho_and_l1():
+    # recorded SITL parameters: rho 79, L1 78.78 -> 79 (the flown param2 = rho regime)
+    v = VehicleModel.from_options("ardupilot", airspeed_mps=22.0, bank_deg=65.0, l1_period_s=15.0)
+    assert v.lookahead_m == 79.0
+    # stock ArduPlane: rho 112 > L1 = 0.75*17*22/pi = 89.29 -> 89
+    assert VehicleModel.from_options("ardupilot", airspeed_mps=22.0).lookahead_m == 89.0
+    # no airspeed: no L1 distance known -> rho
+    assert VehicleModel.from_options("ardupilot", radius_m=150.0).lookahead_m == 150.0
+    # an explicit radius below L1 keeps rho
+    assert VehicleModel.from_options("ardupilot", radius_m=60.0, airspeed_mps=22.0).lookahead_m == 60.0

@@ -202,7 +202,8 @@ def _left(h: float) -> np.ndarray:
 
 def waypoint_altitudes(waypoints, altitude_m: float, target_alt_m=None) -> np.ndarray:
     """Altitude of each waypoint: its target's (if given and finite), else interpolated
-    along the path between the neighbouring targets' altitudes (``altitude_m`` default)."""
+    along the path between the neighbouring targets' altitudes (``altitude_m`` default),
+    rounded to 0.01 m."""
     m = len(waypoints)
     tidx = np.asarray(waypoints.target_index)
     alt_t = np.full(m, np.nan)
@@ -212,7 +213,9 @@ def waypoint_altitudes(waypoints, altitude_m: float, target_alt_m=None) -> np.nd
     known = np.flatnonzero(np.isfinite(alt_t))
     if known.size == 0:
         return np.full(m, float(altitude_m))
-    return np.interp(np.asarray(waypoints.s, dtype=float), np.asarray(waypoints.s)[known], alt_t[known])
+    # to the centimetre: the altitude profile is a plan, not a measurement
+    return np.round(np.interp(np.asarray(waypoints.s, dtype=float), np.asarray(waypoints.s)[known],
+                              alt_t[known]), 2)
 
 
 def build(waypoints, frame, vehicle, options: MissionOptions | None = None, *,
@@ -307,9 +310,11 @@ def build(waypoints, frame, vehicle, options: MissionOptions | None = None, *,
         add(C.MAV_CMD_NAV_WAYPOINT, float(llat), float(llon), float(alts[0]),
             params=prof.waypoint_params(0.0, rho, on_path=False))
 
+    # ArduPilot's look-ahead: min(rho, L1) for the vehicle's radius (rho of these waypoints)
+    look = min(rho, vehicle.l1_distance_m) if vehicle.l1_distance_m is not None else rho
     for i in range(len(waypoints)):
         add(C.MAV_CMD_NAV_WAYPOINT, float(lat[i]), float(lon[i]), float(alts[i]),
-            params=prof.waypoint_params(float(waypoints.turn_radius[i]), rho))
+            params=prof.waypoint_params(float(waypoints.turn_radius[i]), rho, lookahead=look))
 
     last_xy, last_h, last_alt = xy[-1], float(waypoints.heading[-1]), float(alts[-1])
     if opts.end == "rtl":

@@ -78,8 +78,8 @@ class FirmwareProfile:
       + clockwise, the spec's pass radius), ``"param2_acceptance"`` (px4:
       param2 acceptance radius = rho on path waypoints) or ``"param2_lookahead"``
       (ardupilot: param3 = 0 because Plane reads it as pass-by distance; param2 =
-      rho in whole metres, capped at 255, which makes Plane steer at a point
-      about rho ahead on the path).
+      min(rho, L1 distance) in whole metres, capped at 255, which makes Plane
+      steer at a point about that far ahead on the path).
     * ``max_arc_step_deg``: cap on the arc sampling step (ArduPilot: 10 deg, the
       step of the recorded flights that flew the plan within 4.2 m).
     * ``params``: names of the autopilot parameters ``--params`` writes.
@@ -97,13 +97,15 @@ class FirmwareProfile:
     params: dict = field(default_factory=dict, compare=False)
     description: str = ""
 
-    def waypoint_params(self, turn_radius_m: float, rho_m: float,
-                        on_path: bool = True) -> tuple[float, float, float, float]:
+    def waypoint_params(self, turn_radius_m: float, rho_m: float, on_path: bool = True,
+                        lookahead: float | None = None) -> tuple[float, float, float, float]:
         """NAV_WAYPOINT (param1 hold, param2 acceptance, param3 pass radius, param4 yaw).
 
         ``turn_radius_m``: the waypoint's signed hint (+ clockwise, 0 on straights);
         ``rho_m``: planning radius; ``on_path``: False for items that are not
-        samples of the planned path (the lead-in), which get firmware defaults.
+        samples of the planned path (the lead-in), which get firmware defaults;
+        ``lookahead``: ArduPilot's param2 (m; default rho, see
+        :attr:`VehicleModel.lookahead_m`).
         """
         if not on_path:
             return (0.0, 0.0, 0.0, 0.0)
@@ -112,7 +114,7 @@ class FirmwareProfile:
         if self.hint == "param2_acceptance":
             return (0.0, float(rho_m), 0.0, 0.0)
         if self.hint == "param2_lookahead":
-            return (0.0, lookahead_m(rho_m), 0.0, 0.0)
+            return (0.0, lookahead_m(rho_m if lookahead is None else lookahead), 0.0, 0.0)
         raise ValueError(f"unknown hint placement {self.hint!r}")
 
     def loiter_radius(self, rho_m: float, clockwise: bool) -> float:
@@ -263,6 +265,19 @@ class VehicleModel:
         return rho
 
     @property
+    def lookahead_m(self) -> float:
+        """ArduPilot's path-waypoint param2: min(rho, L1 distance) in whole metres (1..255).
+
+        param2 = rho flew the recorded rho = 80 m mission within 4.2 m (there rho ~ L1);
+        a look-ahead beyond the L1 distance makes L1 cut inside the turns (the flights
+        README: "too large cuts inside"), so larger radii keep param2 at L1. Without
+        an airspeed (or for an autopilot without L1) it is rho.
+        """
+        rho = self.turn_radius_m
+        l1 = self.l1_distance_m
+        return lookahead_m(rho if l1 is None else min(rho, l1))
+
+    @property
     def limiting(self) -> str:
         """Which term set the radius: "explicit", "bank" or "L1"."""
         if self.explicit:
@@ -278,6 +293,7 @@ class VehicleModel:
                 "wind_mps": self.wind_mps, "bank_radius_m": self.bank_radius_m,
                 "l1_period_s": self.l1_period_s, "l1_damping": self.l1_damping,
                 "l1_distance_m": self.l1_distance_m, "l1_radius_m": self.l1_radius_m,
+                "lookahead_m": self.lookahead_m if self.profile.hint == "param2_lookahead" else None,
                 "margin": None if self.explicit else self.margin}
 
 

@@ -218,10 +218,21 @@ def run(args: argparse.Namespace) -> int:
     summary = planned.summary()
     summary["outputs"] = {flag: path for flag, path in outputs.items() if path}
     if args.json:
-        print(json.dumps(summary, indent=2, allow_nan=False, default=_json_default))
+        print(json.dumps(_finite(summary), indent=2, allow_nan=False, default=_json_default))
     else:
         print(_human(summary))
     return 0
+
+
+def _finite(o):
+    """NaN/inf to None, recursively (JSON has no such numbers)."""
+    if isinstance(o, dict):
+        return {k: _finite(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [_finite(v) for v in o]
+    if isinstance(o, float) and not math.isfinite(o):
+        return None
+    return o
 
 
 def _json_default(o):

@@ -26,6 +26,8 @@ def register(sub) -> None:
     r.add_argument("--tlog", metavar="FILE", help="record every message both ways to FILE")
     r.add_argument("--timeout", type=float, default=None, metavar="S",
                    help="flight timeout in seconds (default: from the scenario, else from the mission length)")
+    r.add_argument("--fly-naive", action="store_true",
+                   help="with --fly: then upload the naive mission and fly it from the air, scoring both")
     r.add_argument("--no-naive", action="store_true", help="do not build the naive comparison mission")
     r.add_argument("--variant", choices=("dubins", "naive"), default=None,
                    help="which of the scenario's missions goes up (and flies); default: dubins")
@@ -36,7 +38,7 @@ def register(sub) -> None:
     s = ss.add_parser("score", help="score a recorded flight (tlog) against its targets")
     s.add_argument("tlog", metavar="TLOG", help="telemetry log with GLOBAL_POSITION_INT")
     s.add_argument("--targets", metavar="FILE",
-                   help="targets (CSV/GeoJSON/KML/.plan/.waypoints or a flight's mission.json); "
+                   help="targets (CSV/GeoJSON/KML/.plan/.waypoints, a scenario .toml or a flight's mission.json); "
                         "default: the waypoints of the mission found in the log")
     s.add_argument("--plan", metavar="FILE",
                    help="planned path: a mission.json (plan.dense), a GeoJSON LineString or a .plan/.waypoints; "

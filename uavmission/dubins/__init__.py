@@ -45,7 +45,7 @@ def _check_rho(rho) -> float:
         r = float(rho)
     except (TypeError, ValueError):
         raise ValueError(f"turn radius rho must be a number, got {rho!r}") from None
-    if not np.isfinite(r) or r <= 0.0:
+    if not math.isfinite(r) or r <= 0.0:
         raise ValueError(f"turn radius rho must be finite and > 0, got {r}")
     return r
 
@@ -129,32 +129,46 @@ def _pose3(q):
     return x, y, h
 
 
-def _point(name: str, p) -> np.ndarray:
-    a = np.asarray(p, dtype=float)
-    if a.shape != (2,):
-        raise ValueError(f"{name} must be a point (x, y), got shape {a.shape}")
-    _check_finite(name, a, 0)
-    return a
+def _point(name: str, p) -> tuple[float, float]:
+    try:
+        if isinstance(p, np.ndarray) and p.shape != (2,):
+            raise ValueError
+        x, y = p
+        x, y = float(x), float(y)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a point (x, y), got shape {np.shape(p)}") from None
+    if not (math.isfinite(x) and math.isfinite(y)):
+        raise ValueError(f"{name} is not finite: {[x, y]}")
+    return x, y
 
 
 def _headings(name: str, h) -> np.ndarray:
-    a = np.ascontiguousarray(np.asarray(h, dtype=float).reshape(-1) if np.ndim(h) <= 1 else h, dtype=float)
+    a = np.asarray(h, dtype=float)
+    if a.ndim == 0:
+        a = a.reshape(1)
     if a.ndim != 1:
-        raise ValueError(f"{name} must be a 1-d array of headings (rad), got shape {np.shape(h)}")
-    _check_finite(name, a, 1)
+        raise ValueError(f"{name} must be a 1-d array of headings (rad), got shape {a.shape}")
+    if not a.flags.c_contiguous:
+        a = np.ascontiguousarray(a)
+    if not _k.all_finite(a):
+        _check_finite(name, a, 1)
     return a
 
 
 def length_matrix(p0, p1, headings0, headings1, rho: float) -> np.ndarray:
-    """(k0, k1) shortest lengths (m) from (p0, headings0[i]) to (p1, headings1[j])."""
+    """(k0, k1) shortest lengths (m) from (p0, headings0[i]) to (p1, headings1[j]).
+
+    The inner loop of every planner: one numba kernel, vectorised over headings1,
+    rows on all cores for large grids.
+    """
     r = _check_rho(rho)
-    a = _point("p0", p0)
-    b = _point("p1", p1)
+    x0, y0 = _point("p0", p0)
+    x1, y1 = _point("p1", p1)
     h0 = _headings("headings0", headings0)
     h1 = _headings("headings1", headings1)
-    kernel = _k.grid_lengths if h0.size * h1.size >= PARALLEL_MIN_PATHS else _k.grid_lengths_serial
-    return kernel(float(b[0] - a[0]), float(b[1] - a[1]), h0, np.sin(h0), np.cos(h0),
-                  h1, np.sin(h1), np.cos(h1), r)
+    if h0.size * h1.size >= PARALLEL_MIN_PATHS:
+        return _k.grid_lengths(x1 - x0, y1 - y0, h0, h1, r)
+    return _k.grid_lengths_serial(x1 - x0, y1 - y0, h0, h1, r)
 
 
 def length_matrices(points, headings, rho: float) -> np.ndarray:
@@ -168,5 +182,4 @@ def length_matrices(points, headings, rho: float) -> np.ndarray:
         raise ValueError(f"points must have shape (n, 2), got {pts.shape}")
     _check_finite("points", pts, 2)
     h = _headings("headings", headings)
-    return _k.grids_lengths(np.ascontiguousarray(pts[:, 0]), np.ascontiguousarray(pts[:, 1]),
-                            h, np.sin(h), np.cos(h), r)
+    return _k.grids_lengths(np.ascontiguousarray(pts[:, 0]), np.ascontiguousarray(pts[:, 1]), h, r)

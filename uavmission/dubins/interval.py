@@ -30,7 +30,10 @@ is exactly in [0, 2 pi], so ``hi = lo + 2 pi`` is the whole circle);
 
 The module also holds this package's own scalar kernels (numba, cached): the six
 words and the free-end CS / CC lengths, used by ``plan.approx`` and
-``plan.bound``.
+``plan.bound``.  Note: numba's disk cache of ``plan/approx.py`` embeds these
+kernels and is not invalidated when only this file changes -- after editing
+here, delete ``uavmission/plan/__pycache__/approx.*.nb[ic]`` (a fresh checkout
+compiles everything anyway).
 """
 
 from __future__ import annotations

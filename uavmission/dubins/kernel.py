@@ -289,11 +289,15 @@ def _csc_same_arcs(left, dx, dy, h0, h1, s0, c0, s1, c1):
     if ell <= DIST_TOL:
         return 0.0, 0.0, delta
     psi = _atan2(vy, vx)
-    t = _mod2pi(psi - h0) if left else _mod2pi(h0 - psi)
+    x = psi - h0 if left else h0 - psi
     if inside:
-        t = _clamp_arc(t, delta)
+        t = _clamp_arc(_mod2pi(x), delta)
         return t, ell, delta - t
-    return t, ell, (_mod2pi(h1 - psi) if left else _mod2pi(psi - h1))
+    # outside the sweep (by more than the distance tolerance): a full extra turn,
+    # split without snapping so that t + q = delta + 2 pi as in the length
+    t = min(max(x - TWO_PI * np.floor(x / TWO_PI), 0.0), TWO_PI)
+    q = min(max(delta + TWO_PI - t, 0.0), TWO_PI)
+    return t, ell, q
 
 
 @njit(**_OPTS)
@@ -376,10 +380,31 @@ def _grid_row(out_row, ndx, ndy, a, s0, c0, h1, s1, c1, with_ccc, rho):
 
 
 @njit(**_OPTS)
-def grid_lengths_serial(dx, dy, h0, s0, c0, h1, s1, c1, rho):
+def all_finite(a):
+    """True if every element of the 1-d array a is finite."""
+    for i in range(a.shape[0]):
+        if not math.isfinite(a[i]):
+            return False
+    return True
+
+
+@njit(**_OPTS)
+def _sincos(h):
+    s = np.empty_like(h)
+    c = np.empty_like(h)
+    for i in range(h.shape[0]):
+        s[i] = math.sin(h[i])
+        c[i] = math.cos(h[i])
+    return s, c
+
+
+@njit(**_OPTS)
+def grid_lengths_serial(dx, dy, h0, h1, rho):
     """(k0, k1) shortest lengths (m) from (0, 0, h0[i]) to (dx, dy, h1[j]), dx/dy in metres."""
     k0 = h0.shape[0]
     out = np.empty((k0, h1.shape[0]))
+    s0, c0 = _sincos(h0)
+    s1, c1 = _sincos(h1)
     ndx = dx / rho
     ndy = dy / rho
     with_ccc = ndx * ndx + ndy * ndy < 16.0
@@ -389,10 +414,12 @@ def grid_lengths_serial(dx, dy, h0, s0, c0, h1, s1, c1, rho):
 
 
 @njit(parallel=True, **_OPTS)
-def grid_lengths(dx, dy, h0, s0, c0, h1, s1, c1, rho):
+def grid_lengths(dx, dy, h0, h1, rho):
     """grid_lengths_serial with the rows spread over the cores."""
     k0 = h0.shape[0]
     out = np.empty((k0, h1.shape[0]))
+    s0, c0 = _sincos(h0)
+    s1, c1 = _sincos(h1)
     ndx = dx / rho
     ndy = dy / rho
     with_ccc = ndx * ndx + ndy * ndy < 16.0
@@ -402,12 +429,13 @@ def grid_lengths(dx, dy, h0, s0, c0, h1, s1, c1, rho):
 
 
 @njit(parallel=True, **_OPTS)
-def grids_lengths(px, py, h, s, c, rho):
+def grids_lengths(px, py, h, rho):
     """(n-1, k, k) shortest lengths (m) between consecutive points over all heading pairs."""
     n = px.shape[0]
     k = h.shape[0]
     m = max(n - 1, 0)
     out = np.empty((m, k, k))
+    s, c = _sincos(h)
     for idx in prange(m * k):
         e = idx // k
         i = idx - e * k

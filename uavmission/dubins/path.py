@@ -10,6 +10,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+_WORDS = frozenset(("LSL", "LSR", "RSL", "RSR", "RLR", "LRL"))
+
 
 def _frozen(a) -> np.ndarray:
     arr = np.array(a, dtype=float)
@@ -99,7 +101,7 @@ class DubinsPath:
         object.__setattr__(self, "q1", _frozen(self.q1))
         object.__setattr__(self, "rho", float(self.rho))
         object.__setattr__(self, "segment_lengths", _frozen(self.segment_lengths))
-        if len(self.word) != 3 or any(c not in "LSR" for c in self.word):
+        if self.word not in _WORDS:
             raise ValueError(f"bad Dubins word {self.word!r}")
 
     @property

@@ -121,6 +121,35 @@ class TransferReport:
                 "items_sent": self.items_sent, "notes": list(self.notes)}
 
 
+class _Rto:
+    """Resend interval from measured round trips (RFC 6298 style), capped by ``item_timeout_s``.
+
+    Only first answers are sampled (Karn's rule). On loopback this brings the
+    resend interval down to ``min_s`` instead of waiting 250 ms per loss; on a
+    slow radio link it stays at the configured item timeout.
+    """
+
+    def __init__(self, cap_s: float, min_s: float = 0.05):
+        self.cap, self.min = cap_s, min(min_s, cap_s)
+        self.srtt: float | None = None
+        self.rttvar = 0.0
+
+    def sample(self, rtt_s: float) -> None:
+        if rtt_s < 0:
+            return
+        if self.srtt is None:
+            self.srtt, self.rttvar = rtt_s, rtt_s / 2
+        else:
+            self.rttvar = 0.75 * self.rttvar + 0.25 * abs(self.srtt - rtt_s)
+            self.srtt = 0.875 * self.srtt + 0.125 * rtt_s
+
+    @property
+    def rto(self) -> float:
+        if self.srtt is None:
+            return self.cap
+        return min(self.cap, max(self.min, self.srtt + 4 * self.rttvar))
+
+
 class _AttemptFailed(Exception):
     def __init__(self, why: str, all_sent: bool):
         super().__init__(why)
@@ -252,9 +281,12 @@ class MissionClient:
         last_req = -1
         highest_sent = -1
         no_space_since = None
+        rto = self._rto_upload = getattr(self, "_rto_upload", None) or _Rto(opt.item_timeout_s)
+        burst_t, resent = now, False  # when we last answered, and whether we resent since
 
         def send_window(seq: int) -> None:
-            nonlocal highest_sent
+            nonlocal highest_sent, burst_t, resent
+            burst_t, resent = self.link.clock(), False
             self._send_n(msgs[seq], opt.copies)
             report.items_sent += opt.copies
             end = min(n, seq + 1 + opt.lookahead)
@@ -278,11 +310,13 @@ class MissionClient:
                         self._serve_request(msg)
                     elif 0 <= msg.seq < n:
                         report.requests_seen += 1
+                        if not resent and msg.seq > last_req:
+                            rto.sample(now - burst_t)
                         silent, last_heard = 0, now
                         last_req = max(last_req, msg.seq)  # a reordered old request is stale
                         send_window(msg.seq)
                         self._report_progress("upload", msg.seq, n)
-                        next_timer = now + opt.item_timeout_s
+                        next_timer = now + (rto.rto if last_req >= 0 else opt.item_timeout_s)
                 elif mtype == "MISSION_ACK" and getattr(msg, "mission_type", MISSION) == mission_type:
                     r = msg.type
                     if r == mavlink.MAV_MISSION_ACCEPTED:
@@ -329,7 +363,8 @@ class MissionClient:
                     self.link.send(msgs[j])
                     report.items_sent += 1
                 highest_sent = max(highest_sent, min(n - 1, highest_sent + 1))
-            next_timer = now + opt.item_timeout_s
+                resent = True
+            next_timer = now + (rto.rto if last_req >= 0 else opt.item_timeout_s)
 
     # -- download
     def download(self, mission_type: int = MISSION, _settling: bool = False) -> list[MissionItem]:
@@ -359,6 +394,8 @@ class MissionClient:
         count = None
         got: dict[int, MissionItem] = {}
         walk = 0  # next seq to ask for: a sequential vehicle (MAVSDK) answers only seq <= its position
+        rto = self._rto_download = getattr(self, "_rto_download", None) or _Rto(opt.item_timeout_s)
+        asked = {"seq": None, "t": 0.0, "again": False}
 
         def request_next():
             nonlocal walk
@@ -367,6 +404,10 @@ class MissionClient:
             seq = walk if walk < count else next(s for s in range(count) if s not in got)
             # one copy only: MAVSDK's vehicle gives up a download after 5 requests for one item
             self.link.send(mavlink.MAVLink_mission_request_int_message(self.ts, self.tc, seq, mission_type))
+            if asked["seq"] == seq:
+                asked["again"] = True
+            else:
+                asked.update(seq=seq, t=self.link.clock(), again=False)
 
         walk_skip = True
 
@@ -408,6 +449,8 @@ class MissionClient:
                 elif mtype in ("MISSION_ITEM_INT", "MISSION_ITEM") and count is not None:
                     if 0 <= msg.seq < count:
                         fresh = msg.seq not in got
+                        if asked["seq"] == msg.seq and not asked["again"] and fresh:
+                            rto.sample(now - asked["t"])
                         if fresh:
                             got[msg.seq] = MissionItem.from_message(msg)
                             self._report_progress("download", len(got), count)
@@ -420,7 +463,7 @@ class MissionClient:
                             if walk >= count or walk in got:
                                 walk_skip = True
                             request_next()
-                            next_timer = now + opt.item_timeout_s
+                            next_timer = now + rto.rto
                 elif mtype == "MISSION_ACK" and msg.type != mavlink.MAV_MISSION_ACCEPTED:
                     if msg.type == mavlink.MAV_MISSION_OPERATION_CANCELLED:
                         raise _AttemptFailed("the vehicle cancelled the download", False)
@@ -441,7 +484,7 @@ class MissionClient:
                     self._send_n(mavlink.MAVLink_mission_request_int_message(self.ts, self.tc, walk - 1,
                                                                              mission_type), 1)
                 request_next()
-            next_timer = now + opt.item_timeout_s
+            next_timer = now + (rto.rto if count else opt.item_timeout_s)
 
     # -- clear
     def clear(self, mission_type: int = ALL_TYPES) -> None:

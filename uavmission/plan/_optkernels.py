@@ -367,7 +367,7 @@ def heading_tables(xs, ys, h, offs, n_legs, rho):
 
 @njit(cache=True)
 def interval_tables(xs, ys, lo, w, offs, n_legs, rho, old_local, old_offs, old_tab, old_toffs,
-                    parent, F_old, B_old, target):
+                    old_exact, parent, F_old, B_old, target):
     """Interval-length tables; entries whose both intervals existed before (``old_local``
     >= 0, their index inside the old layer) are copied from the old tables.
 
@@ -378,11 +378,15 @@ def interval_tables(xs, ys, lo, w, offs, n_legs, rho, old_local, old_offs, old_t
     entry (the interval length of the two enclosing intervals, a lower bound of its own)
     instead of being computed. Every entry stays <= the exact interval length (the bound
     stays valid), and since F and B only grow under refinement and the target only
-    falls, no path below the target can ever use such an entry.
+    falls, no path below the target can ever use such an entry. With a ``target``
+    below the bound's target the rule is a heuristic (which entries to compute now);
+    ``exact`` flags the computed entries and ``fix_path`` computes any inexact entry the
+    bound's path uses, so the path's value is always exact.
     """
     n = xs.shape[0]
     toffs = table_offsets(offs, n_legs, n)
     tab = np.empty(toffs[n_legs])
+    exact = np.ones(toffs[n_legs], dtype=np.uint8)
     have_old = old_tab.shape[0] > 0
     lazy = F_old.shape[0] > 0
     n_exact = 0
@@ -404,17 +408,38 @@ def interval_tables(xs, ys, lo, w, offs, n_legs, rho, old_local, old_offs, old_t
                 oj = old_local[jb] if have_old else -1
                 if oi >= 0 and oj >= 0:
                     tab[base + i * mb + j] = old_tab[old_toffs[l] + oi * omb + oj]
+                    exact[base + i * mb + j] = old_exact[old_toffs[l] + oi * omb + oj]
                     continue
                 if lazy:
                     pb = parent[jb]
                     pe = old_tab[old_toffs[l] + pi * omb + (pb - old_offs[b])]
                     if fa + pe + B_old[pb] >= target:
                         tab[base + i * mb + j] = pe
+                        exact[base + i * mb + j] = 0
                         continue
                 n_exact += 1
                 tab[base + i * mb + j] = interval_length(xs[a], ys[a], lo[ia], w[ia], xs[b], ys[b],
                                                          lo[jb], w[jb], rho)
-    return tab, toffs, n_exact
+    return tab, toffs, exact, n_exact
+
+
+@njit(cache=True)
+def fix_path(tab, exact, toffs, offs, path, xs, ys, lo, w, n_legs, rho):
+    """Compute the inexact entries on ``path``; returns how many were computed."""
+    n = xs.shape[0]
+    cnt = 0
+    for l in range(n_legs):
+        a = l
+        b = (l + 1) % n
+        mb = offs[b + 1] - offs[b]
+        e = toffs[l] + path[a] * mb + path[b]
+        if exact[e] == 0:
+            ia = offs[a] + path[a]
+            jb = offs[b] + path[b]
+            tab[e] = interval_length(xs[a], ys[a], lo[ia], w[ia], xs[b], ys[b], lo[jb], w[jb], rho)
+            exact[e] = 1
+            cnt += 1
+    return cnt
 
 
 # --------------------------------------------------------------------- DP ----

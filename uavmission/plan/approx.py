@@ -297,6 +297,12 @@ def plan_approx(points, rho: float, *, epsilon: float = 1e-4, lower_bound: bool 
     eps = float(epsilon)
     if not (np.isfinite(eps) and eps > 0):
         raise PlanningError(f"epsilon must be a finite number > 0, got {epsilon}")
+    try:
+        k = int(intervals)
+    except (TypeError, ValueError):
+        raise PlanningError(f"intervals must be an integer >= 1, got {intervals!r}") from None
+    if lower_bound and k < 1:
+        raise PlanningError(f"intervals must be an integer >= 1, got {intervals!r}")
     n = len(pts)
     if n == 0:
         raise PlanningError("at least one point is needed")
@@ -330,12 +336,12 @@ def plan_approx(points, rho: float, *, epsilon: float = 1e-4, lower_bound: bool 
     if lower_bound:
         from .bound import interval_bound, uniform_partition
         t0 = time.perf_counter()
-        part = uniform_partition(intervals)
+        part = uniform_partition(k)
         lb = interval_bound(pts, rho, [part] * n).value if n >= 2 else 0.0
         t_bound = time.perf_counter() - t0
     if progress is not None:
         progress(1.0, "approx: done")
-    stats = dict(info, chosen=best, candidate_headings=cand_heads, epsilon=eps, intervals=int(intervals) if lower_bound else None,
+    stats = dict(info, chosen=best, candidate_headings=cand_heads, epsilon=eps, intervals=k if lower_bound else None,
                  time_approx_s=t_approx, time_bound_s=t_bound)
     return Tour(points=pts.copy(), rho=rho, headings=np.asarray(heads, dtype=float) % TWO_PI,
                 legs=legs, method="approx", lower_bound=lb, candidates=cands, stats=stats)

@@ -47,6 +47,13 @@ GLUE_TOL = 1e-7
 
 #: the bound's path seeds a new tour when some heading of it is this far (rad) from the tour's
 SEED_DIST = 0.05
+#: at most this many (cheapest) surviving intervals per point feed the candidate DP
+CAND_CAP = 24
+#: new table entries are computed at once only if a path through them could come within
+#: this fraction of (target - bound) of the last bound; the rest keep their parents' value
+#: (a valid lower bound) until the bound's path needs them
+import os
+LAZY = float(os.environ.get("LAZY", "0.25"))
 
 
 def _check_angle(name: str, v) -> float:
@@ -245,7 +252,54 @@ class _Partition:
         self.offs[1:] = np.cumsum(np.bincount(self.layer, minlength=n))
 
 
-def _cuts(prob: _Problem, part: _Partition, path, th, slack_m: float):
+def _path_headings(prob: _Problem, part: _Partition, path):
+    """Headings the bound's relaxed path uses at each point: (arriving, leaving), NaN if none."""
+    n = prob.n
+    pj = part.offs[:-1] + path
+    lo, w = part.lo[pj], part.w[pj]
+    arr = np.full(n, np.nan)
+    dep = np.full(n, np.nan)
+    for l in range(prob.n_legs):
+        i, j = l, (l + 1) % n
+        _, h0, h1 = K.interval_solve(prob.xs[i], prob.ys[i], lo[i], w[i], prob.xs[j], prob.ys[j],
+                                     lo[j], w[j], prob.rho)
+        dep[i] = h0
+        arr[j] = h1
+    if prob.has_start:
+        _, _, h1 = K.interval_solve(prob.sx, prob.sy, prob.sh, 0.0, prob.xs[0], prob.ys[0], lo[0],
+                                    w[0], prob.rho)
+        arr[0] = h1
+    return arr, dep
+
+
+def _candidate_dp(prob: _Problem, part: _Partition, through, target, arr, dep, th) -> np.ndarray:
+    """Tour headings from a DP whose candidate headings are the surviving intervals' ends and
+    middles (the best tour's headings lie in low-cost intervals), at most CAND_CAP cheapest
+    intervals per point, plus the bound's path headings and the current tour's."""
+    n = prob.n
+    sets = []
+    for i in range(n):
+        if not np.isnan(prob.fixed[i]):
+            sets.append(np.array([prob.fixed[i]]))
+            continue
+        a, b = part.offs[i], part.offs[i + 1]
+        idx = np.arange(a, b)
+        alive = idx[through[a:b] < target]
+        if len(alive) > CAND_CAP:
+            alive = alive[np.argsort(through[alive])[:CAND_CAP]]
+        extra = [v for v in (arr[i], dep[i], th[i]) if not np.isnan(v)]
+        sets.append(np.concatenate([part.lo[alive], part.lo[alive] + 0.5 * part.w[alive],
+                                    np.array(extra)]))
+    offs = np.zeros(n + 1, dtype=np.int64)
+    offs[1:] = np.cumsum([len(v) for v in sets])
+    h = np.concatenate(sets)
+    tab, toffs = K.heading_tables(prob.xs, prob.ys, h, offs, prob.n_legs, prob.rho)
+    init = prob.start_costs_headings(sets[0])
+    path = K.solve_layers(tab, toffs, offs, init, prob.closed, False)[2]
+    return h[offs[:-1] + path]
+
+
+def _cuts(prob: _Problem, part: _Partition, path, arr, dep, th, slack_m: float):
     """Where to cut intervals this round: offsets (cut1, cut2) per interval, NaN = none.
 
     At each point on the bound's path the incoming and outgoing legs' optimal headings
@@ -260,18 +314,6 @@ def _cuts(prob: _Problem, part: _Partition, path, th, slack_m: float):
     cut2 = np.full(part.size, np.nan)
     pj = part.offs[:-1] + path
     lo, w = part.lo[pj], part.w[pj]
-    arr = np.full(n, np.nan)     # heading arriving at layer i
-    dep = np.full(n, np.nan)     # heading leaving layer i
-    for l in range(prob.n_legs):
-        i, j = l, (l + 1) % n
-        _, h0, h1 = K.interval_solve(prob.xs[i], prob.ys[i], lo[i], w[i], prob.xs[j], prob.ys[j],
-                                     lo[j], w[j], prob.rho)
-        dep[i] = h0
-        arr[j] = h1
-    if prob.has_start:
-        _, _, h1 = K.interval_solve(prob.sx, prob.sy, prob.sh, 0.0, prob.xs[0], prob.ys[0], lo[0],
-                                    w[0], prob.rho)
-        arr[0] = h1
     both = ~np.isnan(arr) & ~np.isnan(dep) & (w > 0)
     ra = np.mod(arr - lo, TWO_PI)
     rb = np.mod(dep - lo, TWO_PI)
@@ -395,6 +437,24 @@ def plan_optimal(points, rho, gap=1e-3, time_budget_s=10.0, lower_bound=True, in
                 stats=stats)
 
 
+def uniform_bound(points, rho, intervals=32, start_pose=None, start_heading=None, end_heading=None,
+                  closed=False) -> float:
+    """The unrefined interval bound: ``intervals`` uniform heading intervals per point
+    (a fixed heading is one zero-width interval), metres. The first round of
+    ``plan_optimal``'s bound, exposed for checking and benchmarking."""
+    prob = _Problem(np.asarray(points, dtype=float), float(rho), start_pose, start_heading,
+                    end_heading, closed)
+    part = _Partition(prob, int(intervals))
+    if prob.n_legs == 0 and not prob.has_start:
+        return 0.0
+    tab, toffs, _, _ = K.interval_tables(prob.xs, prob.ys, part.lo, part.w, part.offs, prob.n_legs,
+                                         prob.rho, part.old_local, part.offs, np.empty(0),
+                                         np.zeros(1, dtype=np.int64), np.zeros(0, dtype=np.uint8),
+                                         part.parent, np.empty(0), np.empty(0), math.inf)
+    init = _start_costs_intervals(prob, part)
+    return float(K.solve_layers(tab, toffs, part.offs, init, prob.closed, False)[0])
+
+
 def _legs(prob: _Problem, th) -> list:
     from ..dubins import shortest_path
     n = prob.n
@@ -417,6 +477,8 @@ def _certify(prob: _Problem, th, ub, gap, k, deadline, progress):
     toffs = np.zeros(prob.n_legs + 1, dtype=np.int64)
     old_offs = part.offs.copy()
     F_old = B_old = np.empty(0)
+    exact = np.zeros(0, dtype=np.uint8)
+    val_old = None
     t_round = time.perf_counter()
     n_exact = 0
     floor = math.inf
@@ -424,28 +486,46 @@ def _certify(prob: _Problem, th, ub, gap, k, deadline, progress):
     lb = 0.0
     ub_from_bound = 0
     seeds_tried = 0
+    next_dp = 1
     gap0 = None
     while True:
         it += 1
-        tab, toffs, ne = K.interval_tables(prob.xs, prob.ys, part.lo, part.w, part.offs, prob.n_legs,
-                                       prob.rho, part.old_local, old_offs, tab, toffs,
-                                       part.parent, F_old, B_old, ub / (1.0 + gap))
+        target = ub / (1.0 + gap)
+        thr = target if val_old is None else val_old + LAZY * (target - val_old)
+        tab, toffs, exact, ne = K.interval_tables(
+            prob.xs, prob.ys, part.lo, part.w, part.offs, prob.n_legs, prob.rho, part.old_local,
+            old_offs, tab, toffs, exact, part.parent, F_old, B_old, thr)
         n_exact += ne
         init = _start_costs_intervals(prob, part)
         if prob.n_legs == 0 and not prob.has_start:
             val, through, path = 0.0, np.zeros(part.size), np.zeros(n, dtype=np.int64)
             F_new = B_new = np.empty(0)
         else:
-            val, through, path, F_new, B_new = K.solve_layers(tab, toffs, part.offs, init,
-                                                              prob.closed, True)
+            while True:
+                val, through, path, F_new, B_new = K.solve_layers(tab, toffs, part.offs, init,
+                                                                  prob.closed, True)
+                fixed = K.fix_path(tab, exact, toffs, part.offs, path, prob.xs, prob.ys, part.lo,
+                                   part.w, prob.n_legs, prob.rho)
+                n_exact += fixed
+                if fixed == 0:
+                    break
+        val_old = val
         lb = min(floor, val)
         target = ub / (1.0 + gap)
         if lb >= target or (ub - lb) <= 1e-12 * max(ub, 1.0):
             break
-        # the bound's path as a start for the tour, when it leaves the tour's basin
+        # the bound's path and its surviving intervals as starts for the tour
+        arr, dep = _path_headings(prob, part, path)
         pj = part.offs[:-1] + path
-        if (it <= 8 or it % 4 == 0) and np.max(_angdist(th, part.lo[pj], part.w[pj])) > SEED_DIST:
-            cand, cl = prob.refine(part.midpoints(path), delta0=max(float(np.max(part.w[pj])), 1e-3))
+        far = np.max(_angdist(th, part.lo[pj], part.w[pj])) > SEED_DIST
+        if it == next_dp or (far and it % 2 == 0):
+            if it == next_dp:
+                next_dp = max(it + 2, int(it * 1.6))
+                h0 = _candidate_dp(prob, part, through, target, arr, dep, th)
+            else:
+                h0 = np.where(np.isnan(dep), arr, dep)
+                h0 = np.where(np.isnan(h0), part.midpoints(path), h0)
+            cand, cl = prob.refine(h0, delta0=1e-3)
             seeds_tried += 1
             if cl < ub - 1e-12 * ub:
                 th, ub = cand, cl
@@ -470,7 +550,7 @@ def _certify(prob: _Problem, th, ub, gap, k, deadline, progress):
         keep = through < target
         if np.any(~keep):
             floor = min(floor, float(np.min(through[~keep])))
-        cut1, cut2 = _cuts(prob, part, path, th, gap * ub)
+        cut1, cut2 = _cuts(prob, part, path, arr, dep, th, gap * ub)
         old_offs = part.offs.copy()
         F_old, B_old = F_new, B_new
         part.rebuild(keep, cut1, cut2, n)
@@ -482,4 +562,4 @@ def _certify(prob: _Problem, th, ub, gap, k, deadline, progress):
     return lb, th, ub, stats
 
 
-__all__ = ["plan_optimal"]
+__all__ = ["plan_optimal", "uniform_bound"]

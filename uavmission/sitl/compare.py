@@ -18,7 +18,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..mavlink import mavlink
-from ..mission import Mission, MissionItem
+from ..mission import Mission
 from .score import FlightScore, PlannedPath, polyline_length
 
 #: targets and mission items closer than this (m) are the same point

@@ -53,6 +53,7 @@ _RETRY_RESULTS = frozenset({mavlink.MAV_RESULT_TEMPORARILY_REJECTED, mavlink.MAV
 @dataclass(frozen=True)
 class FlyOptions:
     arm_timeout_s: float = 90.0         #: keep trying to arm this long (pre-arm checks after boot)
+    arm_retry_s: float = 2.0            #: wait between arming attempts
     command_timeout_s: float = 2.0      #: wait for a COMMAND_ACK this long per attempt
     command_attempts: int = 3           #: attempts per command (other than arming)
     confirm_timeout_s: float = 5.0      #: wait for the HEARTBEAT to show armed / the mode
@@ -227,7 +228,7 @@ class Flight:
             if time.monotonic() >= deadline:
                 raise LinkError(f"could not arm within {self.opt.arm_timeout_s:g} s: {last}")
             self.progress(f"waiting to arm: {last}")
-            self._pump(2.0)
+            self._pump(self.opt.arm_retry_s)
 
     def _auto_mode(self) -> tuple[int, int, int, callable]:
         """(base_mode, param2, param3, is_auto(custom_mode)) for this firmware."""
@@ -277,6 +278,19 @@ class Flight:
                 if result != mavlink.MAV_RESULT_ACCEPTED:
                     raise LinkError("MAV_CMD_MISSION_START refused: "
                                     + (mavlink.enums["MAV_RESULT"][result].name if result is not None else "no ACK"))
+
+    def resume(self, mission: Mission, seq: int) -> None:
+        """In the air, with ``mission`` just uploaded: make ``seq`` current and (re)enter AUTO."""
+        if self._pump(self.opt.link_lost_s, lambda m: m.get_type() == "HEARTBEAT"
+                      and m.get_srcSystem() == self.ts) is None:
+            raise LinkError(f"no HEARTBEAT from system {self.ts} within {self.opt.link_lost_s:g} s")
+        if not self.armed:
+            raise LinkError("the vehicle is no longer armed (landed?); the second mission is flown from the air")
+        self.request_streams()
+        if not self.set_current(seq):
+            raise LinkError(f"the vehicle did not make item {seq} current (MISSION_CURRENT never showed it)")
+        if not self.is_auto():
+            self.set_auto()
 
     def follow(self, mission: Mission, last_target_seq: int) -> str:
         """Record until the mission is over (see the module docstring); returns why it ended."""

@@ -1,8 +1,8 @@
 """Targets and planned paths for scoring, from the files users have.
 
 * targets: any targets file ``uavmission.formats.read_targets`` reads (CSV,
-  GeoJSON, KML, .plan, .waypoints), or a recorded flight's ``NAME.mission.json``
-  (its T1..Tn items);
+  GeoJSON, KML, .plan, .waypoints), a scenario (.toml), or a recorded flight's
+  ``NAME.mission.json`` (its T1..Tn items);
 * planned path: a ``NAME.mission.json`` (``plan.dense``), a GeoJSON with the
   path as a LineString (what ``uavmission plan --geojson`` writes), or a
   mission file (.plan / .waypoints): the polyline through its positioned
@@ -17,7 +17,6 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from ..mavlink import mavlink
 from ..targets import Targets
 from .score import NAV_POSITION_COMMANDS, PlannedPath, planned_path_from_geojson, planned_path_from_mission_json
 
@@ -38,8 +37,11 @@ def _is_mission_json(data) -> bool:
 
 
 def load_targets(path: str | Path) -> Targets:
-    """Targets from a targets file or a recorded flight's mission.json."""
+    """Targets from a targets file, a scenario (.toml) or a recorded flight's mission.json."""
     p = Path(path)
+    if p.suffix.lower() == ".toml":
+        from .scenario import load_scenario
+        return load_scenario(p).targets
     if p.suffix.lower() == ".json":
         data = _json(p)
         if _is_mission_json(data):

@@ -13,7 +13,7 @@ def _f(v, nd=1, unit=""):
     return f"{v:.{nd}f}{unit}"
 
 
-def format_score(sc: FlightScore, title: str | None = None) -> str:
+def format_score(sc: FlightScore, title: str | None = None, max_waypoints: int = 40) -> str:
     """A plain-text table: per target, per leg, the totals, waypoint switches and loiters."""
     lines = []
     first, last = sc.targets[0].name, sc.targets[-1].name
@@ -37,13 +37,18 @@ def format_score(sc: FlightScore, title: str | None = None) -> str:
     lines.append(f"  time {first}->{last}: {sc.duration_s:.1f} s")
     if sc.waypoints:
         lines.append("")
-        lines.append("  waypoint switches (+ m before the waypoint, - beyond it):")
+        lines.append("  waypoint switches (+ m before the waypoint, - beyond it along the incoming leg; "
+                     "cross: + left of that leg):")
         lines.append(f"  {'seq':>4} {'accept':>6} {'passby':>6} {'turn deg':>8} {'switch m':>9} "
-                     f"{'last sample m':>13} {'autopilot m':>11} {'closest m':>9}")
-        for w in sc.waypoints:
+                     f"{'last sample m':>13} {'cross m':>8} {'autopilot m':>11} {'closest m':>9}")
+        shown = sc.waypoints if len(sc.waypoints) <= max_waypoints else sc.waypoints[:max_waypoints]
+        for w in shown:
             lines.append(f"  {w.seq:>4} {w.acceptance_m:6.0f} {w.pass_by_m:6.0f} {_f(w.turn_deg, 0):>8} "
-                         f"{w.switch_dist_m:9.1f} {w.last_sample_dist_m:13.1f} {_f(w.autopilot_reported_m, 0):>11} "
+                         f"{w.switch_dist_m:9.1f} {w.last_sample_dist_m:13.1f} {w.switch_cross_m:8.1f} "
+                         f"{_f(w.autopilot_reported_m, 0):>11} "
                          f"{w.closest_m:9.1f}")
+        if len(shown) < len(sc.waypoints):
+            lines.append(f"  ... {len(sc.waypoints) - len(shown)} more waypoints (all of them in --json)")
     for lo in sc.loiters:
         lines.append("")
         cmd = lo.command.replace("MAV_CMD_NAV_", "")

@@ -195,8 +195,13 @@ def _distance_m(lat1, lon1, lat2, lon2) -> float:
 def run(path: str | Path, connect: str, *, fly: bool = False, tlog: str | None = None,
         timeout_s: float | None = None, naive: bool = True, variant: str | None = None,
         heartbeat_timeout_s: float = 20.0, transfer_options=None, fly_options=None, progress=None,
-        prepared: Prepared | None = None) -> RunResult:
-    """Prepare (see :func:`prepare`), upload with verify, and with ``fly`` fly and score."""
+        prepared: Prepared | None = None, also_fly_other: bool = False) -> RunResult:
+    """Prepare (see :func:`prepare`), upload with verify, and with ``fly`` fly and score.
+
+    ``also_fly_other`` (with ``fly``): after the flight, upload the other mission
+    (naive after Dubins) and fly it from the air -- the current item set to its
+    first target, AUTO again -- so both are scored side by side in one run.
+    """
     from ..link.connection import Link
     from ..link.protocol import MissionClient, TransferOptions, upload_mission
 
@@ -229,9 +234,7 @@ def run(path: str | Path, connect: str, *, fly: bool = False, tlog: str | None =
         t0 = time.monotonic()
         summary = upload_mission(client, chosen.mission, verify=True)
         summary["duration_s"] = round(time.monotonic() - t0, 3)
-        for i, v in enumerate(pr.variants):
-            if v is chosen:
-                pr.variants[i] = chosen = replace(v, upload=summary)
+        chosen = _replace_variant(pr, chosen, upload=summary)
         res.uploaded = chosen.name
         say(f"uploaded and verified in {summary['duration_s']:.1f} s")
         if fly:
@@ -245,20 +248,23 @@ def run(path: str | Path, connect: str, *, fly: bool = False, tlog: str | None =
                 fl.start(chosen.mission)
                 res.end_reason = fl.follow(chosen.mission, chosen.target_seqs[-1])
             finally:
-                log = None
+                chosen = _score_flight(res, fl, chosen, tlog)
+            other = next((v for v in pr.variants if v is not chosen), None) if also_fly_other else None
+            if other is not None:
+                # the comparison flight: the other mission, flown from the air after the first one
+                say(f"uploading the {other.name} mission ({len(other.mission.items)} items) for the comparison")
+                t0 = time.monotonic()
+                summary = upload_mission(client, other.mission, verify=True)
+                summary["duration_s"] = round(time.monotonic() - t0, 3)
+                other = _replace_variant(pr, other, upload=summary)
+                opt2 = replace(opt, timeout_s=timeout_s or pr.fly_timeout_s or default_timeout_s(pr, other))
+                fl2 = Flight(link, ts, tc, other.mission.firmware, opt2, say, vehicle_type=fl.vehicle_type)
                 try:
-                    log = fl.rec.flight_log(chosen.mission, str(tlog or f"{pr.name} (live)"))
-                except LinkError:
-                    pass
-                if log is not None and len(log) >= 2:
-                    from .score import score_log
-                    t = pr.targets
-                    sc = score_log(log, t.lat_deg, t.lon_deg, t.names, plan=chosen.planned_path)
-                    for i, v in enumerate(pr.variants):
-                        if v is chosen:
-                            pr.variants[i] = chosen = replace(v, score=sc)
-                    res.flown = chosen.name
-                    res.track = (log.lat_deg, log.lon_deg)
+                    fl2.resume(other.mission, other.target_seqs[0])
+                    res.notes.append(f"{other.name} flown after {chosen.name}: "
+                                     + fl2.follow(other.mission, other.target_seqs[-1]))
+                finally:
+                    other = _score_flight(res, fl2, other, tlog, primary=False)
     ex = pr.expect
     if ex.max_upload_s is not None:
         res.checks.append(Check("upload + verify time", ex.max_upload_s, chosen.upload["duration_s"], "s"))
@@ -269,6 +275,32 @@ def run(path: str | Path, connect: str, *, fly: bool = False, tlog: str | None =
         res.checks.append(Check("path length excess (flown/planned - 1)", ex.max_length_excess,
                                 sc.length_ratio - 1.0 if sc else None))
     return res
+
+
+def _replace_variant(pr: Prepared, variant: Variant, **changes) -> Variant:
+    for i, v in enumerate(pr.variants):
+        if v is variant:
+            pr.variants[i] = new = replace(v, **changes)
+            return new
+    raise KeyError(variant.name)
+
+
+def _score_flight(res: RunResult, fl, variant: Variant, tlog, primary: bool = True) -> Variant:
+    """Score what ``fl`` recorded (also after a failed flight: the part flown) into ``variant``."""
+    try:
+        log = fl.rec.flight_log(variant.mission, str(tlog or f"{res.prepared.name} (live)"))
+    except LinkError:
+        return variant
+    if len(log) < 2:
+        return variant
+    from .score import score_log
+    t = res.prepared.targets
+    sc = score_log(log, t.lat_deg, t.lon_deg, t.names, plan=variant.planned_path)
+    variant = _replace_variant(res.prepared, variant, score=sc)
+    if primary:
+        res.flown = variant.name
+        res.track = (log.lat_deg, log.lon_deg)
+    return variant
 
 
 def _check_start_distance(fl, pr: Prepared, chosen: Variant) -> None:
@@ -308,7 +340,7 @@ def format_run(res: RunResult) -> str:
         lines.append("  expectations:")
         for c in res.checks:
             verdict = {True: "ok", False: "FAILED", None: "not measured (not flown)"}[c.ok]
-            val = "-" if c.value is None else f"{c.value:.3f}".rstrip("0").rstrip(".")
+            val = "-" if c.value is None else f"{c.value:.3f}"
             unit = f" {c.unit}" if c.unit else ""
             lines.append(f"    {c.name}: {val}{unit} (limit {c.limit:g}{unit}) {verdict}")
     for n in pr.notes + res.notes:
@@ -322,7 +354,8 @@ def run_cli(args) -> int:
         if not args.json:
             print(f"  .. {text}", file=sys.stderr)
     res = run(args.scenario, args.connect, fly=args.fly, tlog=args.tlog, timeout_s=args.timeout,
-              naive=not args.no_naive, variant=getattr(args, "variant", None), progress=say)
+              naive=not args.no_naive, variant=getattr(args, "variant", None), progress=say,
+              also_fly_other=getattr(args, "fly_naive", False))
     if args.plot:
         if not res.flown:
             raise InputError("--plot needs a flight (--fly)")

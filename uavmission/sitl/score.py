@@ -228,8 +228,10 @@ class WaypointSwitch:
     turn_deg: float | None      # heading change at the waypoint (None: no next position)
     event: str                  # "MISSION_ITEM_REACHED" or "MISSION_CURRENT"
     t_s: float
-    switch_dist_m: float        # signed: + before the waypoint, - beyond it (position interpolated at the event)
+    switch_dist_m: float        # distance to the waypoint, signed: + before it, - beyond it along the
+                                # incoming leg (position interpolated at the event)
     last_sample_dist_m: float   # same, from the last position received before the event
+    switch_cross_m: float       # offset from the incoming leg's line at the event, + left of it
     closest_m: float            # closest approach while this item or the next was current
     autopilot_reported_m: float | None  # "Reached/Passed waypoint #n dist Xm" (ArduPilot STATUSTEXT)
 
@@ -495,7 +497,8 @@ def waypoint_switches(log: FlightLog, frame=None) -> tuple[WaypointSwitch, ...]:
         out.append(WaypointSwitch(
             seq=seq, lat_deg=it.lat_deg, lon_deg=it.lon_deg, acceptance_m=float(it.param2),
             pass_by_m=float(it.param3), turn_deg=turn, event=kind, t_s=float(t),
-            switch_dist_m=signed(pos), last_sample_dist_m=signed(last), closest_m=closest,
+            switch_dist_m=signed(pos), last_sample_dist_m=signed(last),
+            switch_cross_m=float(direction[0] * (pos - w)[1] - direction[1] * (pos - w)[0]), closest_m=closest,
             autopilot_reported_m=reported.get(seq)))
     return tuple(out)
 

@@ -35,9 +35,10 @@ The path model (documented in docs/parts/validate.md):
 Findings: ``turn-too-tight`` (a turn that does not fit its legs even alone:
 rho·tau > min(a, b)), ``leg-too-short`` (a leg between two turns that cannot
 hold both their tangent lengths; it names both turns), ``arc-too-tight`` (an arc of radius
-< rho), ``loiter-radius`` (a loiter tighter than rho), ``duplicate-waypoint``,
-``gradient`` (climb/descent steeper than the limit), ``altitude-range`` and
-``below-home``.
+< rho), ``loiter-radius`` (a loiter tighter than rho), ``wp-not-reached``
+(PX4/generic: the fly-by turn passes the waypoint rho·(sec(Delta/2) - 1) away,
+outside its acceptance radius param2), ``duplicate-waypoint``, ``gradient``
+(climb/descent steeper than the limit), ``altitude-range`` and ``below-home``.
 """
 
 from __future__ import annotations
@@ -231,9 +232,14 @@ def _arc_radii(c: _Chain) -> np.ndarray:
 
 
 def check_flyability(mission: Mission, rho_m: float | None, *, max_gradient: float | None = None,
-                     min_alt_m: float | None = None, max_alt_m: float | None = None
-                     ) -> tuple[list[Finding], list[Turn]]:
-    """Turn, leg, loiter, gradient and altitude checks. ``rho_m`` None: turn checks skipped."""
+                     min_alt_m: float | None = None, max_alt_m: float | None = None,
+                     acceptance_must_be_reached: bool = False) -> tuple[list[Finding], list[Turn]]:
+    """Turn, leg, loiter, gradient and altitude checks. ``rho_m`` None: turn checks skipped.
+
+    ``acceptance_must_be_reached``: the firmware completes a waypoint only inside its
+    acceptance radius (PX4, generic; ArduPlane also completes on crossing the line
+    through the waypoint), so a fly-by turn that passes outside it is reported.
+    """
     f: list[Finding] = []
     turns: list[Turn] = []
     for chain_items in flown_chains(mission):
@@ -256,7 +262,7 @@ def check_flyability(mission: Mission, rho_m: float | None, *, max_gradient: flo
         pts = pts_all[keep]
         c = _chain_geometry(merged, pts)
         if rho_m is not None:
-            f_t, t_t = _turn_checks(c, float(rho_m))
+            f_t, t_t = _turn_checks(c, float(rho_m), acceptance_must_be_reached)
             f.extend(f_t)
             turns.extend(t_t)
         f.extend(_gradient_checks(mission, c, max_gradient))
@@ -266,7 +272,8 @@ def check_flyability(mission: Mission, rho_m: float | None, *, max_gradient: flo
     return f, turns
 
 
-def _turn_checks(c: _Chain, rho: float) -> tuple[list[Finding], list[Turn]]:
+def _turn_checks(c: _Chain, rho: float, acceptance_must_be_reached: bool = False
+                 ) -> tuple[list[Finding], list[Turn]]:
     f: list[Finding] = []
     turns: list[Turn] = []
     k = len(c.items)
@@ -305,6 +312,15 @@ def _turn_checks(c: _Chain, rho: float) -> tuple[list[Finding], list[Turn]]:
             R = 0.0
         ok = R >= need
         turns.append(Turn(it.seq, ang, a, b, R, "fly-by", ok))
+        # the fly-by turn passes rho*(sec(delta/2) - 1) from the waypoint
+        acc = it.param2 if it.command == M.MAV_CMD_NAV_WAYPOINT else 0.0
+        if acceptance_must_be_reached and math.isfinite(acc) and acc > 0 and math.isfinite(tau[i]):
+            miss = rho * (1.0 / math.cos(abs(c.turn[i]) / 2.0) - 1.0)
+            if miss > acc * (1.0 + RADIUS_TOL):
+                f.append(warning(it.seq, "wp-not-reached",
+                                 f"a {ang:.0f} deg fly-by turn of radius {rho:.0f} m passes {miss:.0f} m from the "
+                                 f"waypoint, outside its acceptance radius {acc:.0f} m: the aircraft must fly over "
+                                 f"it and overshoot the turn"))
         if not ok and (not math.isfinite(tau[i]) or rho * tau[i] > min(a, b) * (1.0 + RADIUS_TOL)):
             alone = min(a, b) / tau[i] if tau[i] > 0 and math.isfinite(tau[i]) else 0.0
             if ang > 170.0:
