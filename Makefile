@@ -19,7 +19,7 @@ $(STAMP): pyproject.toml | $(PY)
 
 demo: $(STAMP)
 	mkdir -p demo_out
-	$(VENV)/bin/uavmission plan examples/airfield_survey.csv --airspeed 22 --firmware ardupilot \
+	$(VENV)/bin/uavmission plan examples/airfield_survey.csv --airspeed 22 --firmware ardupilot --home 47.397742,8.545594,488 \
 		-o demo_out/airfield_survey.plan --waypoints demo_out/airfield_survey.waypoints \
 		--geojson demo_out/airfield_survey.geojson --plot demo_out/airfield_survey.png
 	$(VENV)/bin/uavmission validate demo_out/airfield_survey.plan --airspeed 22 --firmware ardupilot

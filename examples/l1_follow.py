@@ -191,7 +191,9 @@ def main() -> int:
     root = Path(__file__).resolve().parent.parent
     flights = root.parent / "shared" / "data" / "sitl" / "flights"
     if not flights.is_dir():
-        flights = root / "tests" / "fixtures" / "mission"
+        print(f"l1_follow: the recorded flights are not at {flights} (shared/data beside the checkout)",
+              file=sys.stderr)
+        return 2
     recorded = {"naive": (9.8, 15.4), "dubins_r080_acc0": (25.2, 41.8), "dubins_r080_acc80": (2.6, 4.2),
                 "dubins_r023_acc40": (2.9, 5.6)}
     print("recorded missions: model vs ArduPlane SITL, target miss mean / max (m)")
@@ -212,7 +214,28 @@ def main() -> int:
         base = m if base is None else base
         print(f"  {label:32s} rho {pm.rho:6.1f}  {m.mean():5.1f} / {m.max():5.1f}   "
               f"largest per-target change vs rho 80: {np.abs(m - base).max():4.1f}")
+    print("param2 sweep (rows rho, columns param2 / rho), miss mean / max (m)")
+    for rho in (50, 60, 70, 79, 90):
+        pm = plan_mission(targets, radius_m=rho, method="optimal", time_budget_s=1.0, end="loiter")
+        cells = []
+        for f in (0.6, 0.8, 1.0, 1.25, 1.5):
+            m = fly_planned(_with_param2(pm, float(min(255, round(f * rho)))))
+            cells.append(f"{m.mean():4.1f} / {m.max():4.1f}")
+        print(f"  {rho:4d}  " + "  |  ".join(cells))
+    print("stock ArduPlane parameters (ROLL_LIMIT_DEG 45, NAVL1_PERIOD 17), --airspeed 22")
+    pm = plan_mission(targets, airspeed_mps=22, method="optimal", time_budget_s=1.0, end="loiter")
+    for p2 in (pm.vehicle.lookahead_m, pm.rho):
+        m = fly_planned(_with_param2(pm, p2), l1_period=17.0, roll_limit_deg=45.0)
+        print(f"  rho {pm.rho:.0f} param2 {p2:.0f}: {m.mean():4.1f} / {m.max():4.1f}")
     return 0
+
+
+def _with_param2(pm, p2: float):
+    """The same planned mission with param2 = p2 on its path waypoints."""
+    from dataclasses import replace
+    items = tuple(replace(it, param2=p2) if (it.command == 16 and it.param2 > 0) else it
+                  for it in pm.mission.items)
+    return replace(pm, mission=replace(pm.mission, items=items))
 
 
 if __name__ == "__main__":

@@ -203,3 +203,12 @@ def test_recorded_lead_in_geometry():
     m = build(wps, frame, VehicleModel.from_options("ardupilot", radius_m=80.0), MissionOptions())
     ours = m.items[2]
     assert abs(ours.x / 1e7 - lead["lat"]) < 2e-7 and abs(ours.y / 1e7 - lead["lon"]) < 2e-7
+
+
+def test_ardupilot_param2_capped_at_l1_distance():
+    tour = _tour(120.0)
+    wps = sample_tour(tour)
+    v = VehicleModel.from_options("ardupilot", radius_m=120.0, airspeed_mps=22.0)
+    m = build(wps, FRAME, v, MissionOptions())
+    # L1 = 0.75 * 17 * 22 / pi = 89.29 m < rho: param2 = 89 on every path waypoint
+    assert {it.param2 for it in _path_items(m, wps)} == {89.0}

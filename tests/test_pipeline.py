@@ -132,3 +132,41 @@ def test_land_and_closed():
     pc = plan_mission(t, radius_m=70.0, method="optimal", closed=True, time_budget_s=0.5)
     w = pc.waypoints
     assert w.target_index[w.is_target][-1] == 0 and pc.tour.closed
+
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+
+@settings(max_examples=12, deadline=None)
+@given(st.lists(st.tuples(st.floats(-3000, 3000), st.floats(-3000, 3000)), min_size=2, max_size=6),
+       st.floats(20, 150), st.sampled_from(["ardupilot", "px4", "generic"]), st.sampled_from([0.3, 1.0, 3.0]))
+def test_property_written_mission_flies_the_plan(xy, rho, firmware, tol):
+    """Random targets -> plan_mission -> .plan text -> lat/lon back to the local plane: the
+    polyline stays within the tolerance of the planned path, passes every target, and
+    turns no tighter than rho."""
+    from uavmission.formats.plan import write_plan
+    from uavmission.geo import LocalFrame
+
+    pts = np.array(xy)
+    if np.min(np.hypot(*np.diff(pts, axis=0).T)) < 2 * rho + 1:
+        return  # the approx method needs adjacent targets >= 2 rho apart
+    f0 = LocalFrame(-33.9, 151.2)
+    lat, lon = f0.to_geodetic(pts[:, 0], pts[:, 1])
+    t = Targets.from_lists(np.atleast_1d(lat), np.atleast_1d(lon), source="random")
+    pm = plan_mission(t, radius_m=rho, method="approx", firmware=firmware, tolerance_m=tol)
+    doc = json.loads(write_plan(pm.mission))
+    wp = [it for it in doc["mission"]["items"] if it["command"] == M.MAV_CMD_NAV_WAYPOINT][-len(pm.waypoints):]
+    x, y = pm.frame.to_local([it["params"][4] for it in wp], [it["params"][5] for it in wp])
+    poly = np.column_stack([x, y])
+    dense = np.vstack([leg.sample(max(tol, 0.5))[:, :2] for leg in pm.tour.legs])
+    assert _poly_dist(dense, poly).max() <= tol + 0.03
+    tx, ty = pm.frame.to_local(t.lat_deg, t.lon_deg)
+    for p in np.column_stack([tx, ty]):
+        assert float(np.min(np.hypot(*(poly - p).T))) < 0.02
+    a, b, c = poly[:-2], poly[1:-1], poly[2:]
+    cross = np.abs((b - a)[:, 0] * (c - a)[:, 1] - (b - a)[:, 1] * (c - a)[:, 0])
+    ab, bc, ca = np.hypot(*(b - a).T), np.hypot(*(c - b).T), np.hypot(*(a - c).T)
+    sel = cross > 1e-9 * ab * bc
+    circum = ab[sel] * bc[sel] * ca[sel] / (2 * cross[sel])
+    assert circum.size == 0 or circum.min() >= 0.97 * rho

@@ -38,7 +38,8 @@ class PeerVehicle:
 
     def __init__(self, port: int, *, autopilot=mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, reject_arm: int = 0,
                  ignore_mode: bool = False, leave_auto_at: int | None = None, speed_mps: float = 22.0,
-                 dt_s: float = 0.5, wall_step_s: float = 0.004, mission: list | None = None):
+                 dt_s: float = 0.5, wall_step_s: float = 0.004, mission: list | None = None,
+                 gimbal: bool = False):
         self.conn = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}", source_system=1, source_component=1,
                                                dialect="ardupilotmega")
         self.autopilot = autopilot
@@ -60,6 +61,9 @@ class PeerVehicle:
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True)
         self._heard = False
+        # a second component on the same system (a gimbal), disarmed and in no mode, as real
+        # vehicles have: its HEARTBEATs must not be taken for the autopilot's
+        self.gimbal = mavlink.MAVLink(self.conn, srcSystem=1, srcComponent=154) if gimbal else None
 
     # -- plumbing
     def send(self, msg):
@@ -72,6 +76,9 @@ class PeerVehicle:
         return self.mode == mavlink.PLANE_MODE_AUTO
 
     def _heartbeat(self):
+        if self.gimbal is not None and self._heard:
+            self.gimbal.send(mavlink.MAVLink_heartbeat_message(mavlink.MAV_TYPE_GIMBAL, mavlink.MAV_AUTOPILOT_INVALID,
+                                                               0, 0, mavlink.MAV_STATE_ACTIVE, 3))
         base = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (mavlink.MAV_MODE_FLAG_SAFETY_ARMED if self.armed else 0)
         self.send(mavlink.MAVLink_heartbeat_message(mavlink.MAV_TYPE_FIXED_WING, self.autopilot, base, self.mode,
                                                     mavlink.MAV_STATE_ACTIVE, 3))
@@ -297,7 +304,7 @@ def _flight(port, firmware="ardupilot", **opt):
 def test_arming_waits_out_prearm_failures():
     mission = _mission()
     port = free_udp_port()
-    with PeerVehicle(port, reject_arm=2, mission=list(mission.items)) as peer:
+    with PeerVehicle(port, reject_arm=2, mission=list(mission.items), gimbal=True) as peer:
         link, fl, notes = _flight(port)
         with link:
             fl.start(mission)
@@ -373,7 +380,8 @@ def test_fly_naive_after_dubins_scores_both_side_by_side(tmp_path, monkeypatch):
     scen.write_text(SCENARIO)
     port = free_udp_port()
     with PeerVehicle(port) as peer:
-        res = run(scen, f"udpout:127.0.0.1:{port}", fly=True, also_fly_other=True)
+        said = []
+        res = run(scen, f"udpout:127.0.0.1:{port}", fly=True, also_fly_other=True, progress=said.append)
         held = list(peer.items)
         commands = list(peer.commands)
     dub, naive = res.prepared.variants
@@ -384,6 +392,10 @@ def test_fly_naive_after_dubins_scores_both_side_by_side(tmp_path, monkeypatch):
     assert commands.count((mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1.0, 0.0, 0.0)) == 1
     assert (mavlink.MAV_CMD_DO_SET_MISSION_CURRENT, float(naive.target_seqs[0])) in [c[:2] for c in commands]
     assert len(naive.score.targets) == 3 and naive.score.miss_max_m < 0.05
+    # live, during each flight: one line per target as the autopilot moves on
+    live = [line for line in said if " passed: closest approach " in line]
+    assert [line.split()[0] for line in live] == ["T1", "T2", "T3"] * 2
+    assert all(float(line.split()[-2]) < 0.05 for line in live)
     text = format_run(res)
     row = next(line for line in text.splitlines() if line.strip().startswith("miss max m"))
     assert len(row.split()) == 5 and "-" not in row.split()[3:]

@@ -260,3 +260,36 @@ def test_flight_log_without_positions_is_refused(tmp_path):
     p.write_bytes((1_700_000_000_000_000).to_bytes(8, "big") + bytes(hb))
     with pytest.raises(InputError, match="no GLOBAL_POSITION_INT"):
         read_flight_log(p)
+
+
+def test_flight_log_framing_v1_v2_signed_and_garbage(tmp_path):
+    """Frames packed by pymavlink itself: MAVLink 1, MAVLink 2, signed MAVLink 2, noise between."""
+    from pymavlink.dialects.v10 import ardupilotmega as v1
+    from uavmission.mavlink import mavlink
+    ts = 1_700_000_000_000_000
+    rec = bytearray()
+
+    def add(frame, k):
+        rec.extend((ts + k * 100_000).to_bytes(8, "big") + bytes(frame))
+
+    m1 = v1.MAVLink(None, srcSystem=1, srcComponent=1)
+    add(m1.heartbeat_encode(mavlink.MAV_TYPE_FIXED_WING, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, 0, 0, 3).pack(m1), 0)
+    m2 = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
+    signer = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
+    signer.signing.secret_key = bytes(range(32))
+    signer.signing.link_id = 1
+    signer.signing.sign_outgoing = True
+    signer.signing.timestamp = 1
+    for k in range(6):
+        enc = signer if k % 2 else m2
+        msg = mavlink.MAVLink_global_position_int_message(1000 * (k + 1), 473977420 + 1000 * k, 85455940, 0, 0,
+                                                          0, 0, 0, 0)
+        add(msg.pack(enc), k + 1)
+        if k == 2:
+            rec.extend(b"\x00\x01garbage\xfd\x02")   # not a record: the reader resynchronises
+    p = tmp_path / "mixed.tlog"
+    p.write_bytes(bytes(rec))
+    log = read_flight_log(p)
+    assert log.sysid == 1 and log.autopilot == mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA
+    assert list(log.t_s) == [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]
+    assert list(np.round(log.lat_deg * 1e7).astype(int)) == [473977420 + 1000 * k for k in range(6)]

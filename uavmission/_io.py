@@ -9,6 +9,13 @@ from pathlib import Path
 from .errors import InputError
 
 
+def _default_mode() -> int:
+    """The permissions a plain ``open(path, "w")`` would give (0666 less the umask)."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
 def atomic_write(path: str | os.PathLike, data: str | bytes) -> None:
     """Write ``data`` to ``path`` via a temporary file in the same folder and a rename.
 
@@ -20,6 +27,7 @@ def atomic_write(path: str | os.PathLike, data: str | bytes) -> None:
         raise InputError(f"{target}: output folder {folder} does not exist")
     mode = "wb" if isinstance(data, bytes) else "w"
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder)
+    os.chmod(tmp, _default_mode())
     try:
         with os.fdopen(fd, mode, **({} if isinstance(data, bytes) else {"encoding": "utf-8", "newline": ""})) as fh:
             fh.write(data)
@@ -49,6 +57,7 @@ def atomic_write_many(outputs: dict[str | os.PathLike, str | bytes]) -> None:
                 raise InputError(f"{target}: output folder {folder} does not exist")
             fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder)
             staged.append((tmp, target))
+            os.chmod(tmp, _default_mode())
             mode = "wb" if isinstance(data, bytes) else "w"
             kw = {} if isinstance(data, bytes) else {"encoding": "utf-8", "newline": ""}
             with os.fdopen(fd, mode, **kw) as fh:

@@ -352,6 +352,8 @@ def build(waypoints, frame, vehicle, options: MissionOptions | None = None, *,
     info = {"rho_m": rho, "firmware": fw, "waypoints": len(waypoints),
             "targets": int(np.count_nonzero(waypoints.is_target)), "lead_in_m": lead,
             "takeoff_heading_rad": h_tk, "end": opts.end}
+    if prof.hint == "param2_lookahead":
+        info["lookahead_m"] = prof.waypoint_params(0.0, rho, lookahead=look)[1]
     if meta:
         info.update(meta)
     return Mission(items=tuple(items), firmware=fw, home=home,

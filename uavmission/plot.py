@@ -78,7 +78,11 @@ def plot_png(planned, *, dpi: int = 120, size_in: tuple[float, float] = (9.0, 8.
             ax.add_patch(Circle((x, y), r, fill=False, ls="--", lw=1.0, color="tab:purple", zorder=2,
                                 label="loiter"))
         elif it.command == mavlink.MAV_CMD_NAV_LAND:
-            ax.plot([x], [y], "v", color="tab:purple", ms=8, label="land", zorder=4)
+            starts = [(sx, sy) for sx, sy, st in nav_xy if st.command == mavlink.MAV_CMD_DO_LAND_START]
+            if starts:
+                ax.plot([starts[-1][0], x], [starts[-1][1], y], "--", color="tab:purple", lw=1.0,
+                        label="final approach", zorder=2)
+            ax.plot([x], [y], "v", color="tab:purple", ms=9, label="land", zorder=6)
     if mission.home is not None:
         hx, hy = frame.to_local(mission.home.lat_deg, mission.home.lon_deg)
         ax.plot([float(hx)], [float(hy)], "s", color="black", ms=7, label="home", zorder=4)

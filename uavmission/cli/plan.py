@@ -125,8 +125,10 @@ def planning_options_from_args(args: argparse.Namespace) -> dict:
 
 
 def register(sub) -> None:
-    parser = sub.add_parser("plan", help=HELP, description=__doc__.split("\n\n")[0],
-                            formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = sub.add_parser("plan", help=HELP, description=(
+        "Plan the shortest curvature-bounded path through TARGETS in order, sample it into "
+        "waypoints with turn-radius hints for the firmware, and write the mission. "
+        "Headings are compass degrees; altitudes metres above home."))
     parser.add_argument("targets", metavar="TARGETS",
                         help="targets: CSV (lat,lon[,alt][,name]), GeoJSON, KML, QGC .plan or WPL .waypoints")
     out = parser.add_argument_group("outputs (all written together, only when everything succeeded)")

@@ -58,6 +58,9 @@ ANGLE_SNAP = 1e-9
 #: distance tolerance in units of rho for tangency / sweep tests
 DIST_TOL = 1e-9
 
+#: |v|^2 margins below this count as exact tangency (see _tangent_sqrt)
+TANGENT_TOL = 1e-10
+
 #: word index -> name; the order breaks ties (first wins)
 WORDS = ("LSL", "LSR", "RSL", "RSR", "RLR", "LRL")
 WORD_INDEX = {w: i for i, w in enumerate(WORDS)}
@@ -142,6 +145,17 @@ def _sweep_contains(c0, s0, c1, s1, delta, vx, vy):
     return big_ok if delta > PI else small_ok
 
 
+@njit(**_INLINE)
+def _tangent_sqrt(x):
+    """sqrt(x) for a tangency margin x (|v|^2 - 4 or 16 - |v|^2), 0 below TANGENT_TOL.
+
+    Near tangency sqrt turns rounding noise of 1e-16 in x into 1e-8 in the
+    tangent's direction, enough to flip an arc between 0 and a full turn; below
+    TANGENT_TOL the circles count as touching (the path moves by < 1e-5 rho).
+    """
+    return math.sqrt(x) if x > TANGENT_TOL else 0.0
+
+
 # --- the six words: lengths (branch-free) --------------------------------------------------
 
 @njit(**_INLINE)
@@ -186,7 +200,7 @@ def _lsr_tpq(dx, dy, h0, h1, s0, c0, s1, c1):
     """(feasible, t, p, q) of LSR."""
     vx, vy = _lsr_v(dx, dy, s0, c0, s1, c1)
     d2 = vx * vx + vy * vy
-    ell = math.sqrt(max(d2 - 4.0, 0.0))
+    ell = _tangent_sqrt(d2 - 4.0)
     psi = _atan2(2.0 * vx + ell * vy, ell * vx - 2.0 * vy)
     return d2 >= 4.0 - 4.0 * DIST_TOL, _mod2pi(psi - h0), ell, _mod2pi(psi - h1)
 
@@ -196,7 +210,7 @@ def _rsl_tpq(dx, dy, h0, h1, s0, c0, s1, c1):
     """(feasible, t, p, q) of RSL."""
     vx, vy = _rsl_v(dx, dy, s0, c0, s1, c1)
     d2 = vx * vx + vy * vy
-    ell = math.sqrt(max(d2 - 4.0, 0.0))
+    ell = _tangent_sqrt(d2 - 4.0)
     psi = _atan2(-2.0 * vx + ell * vy, ell * vx + 2.0 * vy)
     return d2 >= 4.0 - 4.0 * DIST_TOL, _mod2pi(h0 - psi), ell, _mod2pi(h1 - psi)
 
@@ -206,7 +220,7 @@ def _rlr_tpq(dx, dy, h0, h1, s0, c0, s1, c1):
     """(feasible, t, p, q) of RLR (middle arc p > pi)."""
     vx, vy = _rsr_v(dx, dy, s0, c0, s1, c1)
     d2 = vx * vx + vy * vy
-    theta = _atan2(math.sqrt(max(16.0 - d2, 0.0)), math.sqrt(d2))   # acos(|v| / 4)
+    theta = _atan2(_tangent_sqrt(16.0 - d2), math.sqrt(d2))   # acos(|v| / 4)
     p = PI + 2.0 * theta
     t = _mod2pi(h0 - _atan2(vy, vx) + theta + HALF_PI)
     q = _mod2pi(h0 - t + p - h1)
@@ -218,7 +232,7 @@ def _lrl_tpq(dx, dy, h0, h1, s0, c0, s1, c1):
     """(feasible, t, p, q) of LRL (middle arc p > pi)."""
     vx, vy = _lsl_v(dx, dy, s0, c0, s1, c1)
     d2 = vx * vx + vy * vy
-    theta = _atan2(math.sqrt(max(16.0 - d2, 0.0)), math.sqrt(d2))
+    theta = _atan2(_tangent_sqrt(16.0 - d2), math.sqrt(d2))
     p = PI + 2.0 * theta
     t = _mod2pi(_atan2(vy, vx) - h0 + theta + HALF_PI)
     q = _mod2pi(h1 - h0 - t + p)

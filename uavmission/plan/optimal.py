@@ -48,7 +48,7 @@ GLUE_TOL = 1e-7
 #: the bound's path seeds a new tour when some heading of it is this far (rad) from the tour's
 SEED_DIST = 0.05
 #: at most this many (cheapest) surviving intervals per point feed the candidate DP
-CAND_CAP = 24
+CAND_CAP = 12
 #: new table entries are computed at once only if a path through them could come within
 #: this fraction of (target - bound) of the last bound; the rest keep their parents' value
 #: (a valid lower bound) until the bound's path needs them
@@ -402,7 +402,7 @@ def plan_optimal(points, rho, gap=1e-3, time_budget_s=10.0, lower_bound=True, in
     deadline = t0 + time_budget_s
 
     # ---- upper bound: grid DP + refinement, approx as a second start
-    k = UB_GRID
+    k = UB_GRID if n <= 300 else UB_GRID // 2
     th, ub = prob.refine(_grid_dp(prob, k))
     seeds = 1
     ah = _approx_headings(prob, pts, rho, start_pose, start_heading, end_heading, closed)
@@ -518,7 +518,7 @@ def _certify(prob: _Problem, th, ub, gap, k, deadline, progress):
         arr, dep = _path_headings(prob, part, path)
         pj = part.offs[:-1] + path
         far = np.max(_angdist(th, part.lo[pj], part.w[pj])) > SEED_DIST
-        if it == next_dp or (far and it % 2 == 0):
+        if it == next_dp or (far and it % 4 == 0):
             if it == next_dp:
                 next_dp = max(it + 2, int(it * 1.6))
                 h0 = _candidate_dp(prob, part, through, target, arr, dep, th)
@@ -542,8 +542,9 @@ def _certify(prob: _Problem, th, ub, gap, k, deadline, progress):
                 math.log(gap0 / g_now) / math.log(gap0 / gap) if gap > 0 and gap0 > gap and g_now < gap0 else 0.0)
             progress(float(min(max(frac, 0.0), 1.0)), f"round {it}: length {ub:.1f} m, bound {lb:.1f} m, "
                      f"gap {100 * g_now:.3f}%, {part.size} intervals")
-        # stop when the next round (about as long as the last one) would overrun the budget
-        if now + (now - t_round) >= deadline:
+        # stop when the next round (about as long as the last one; round 1, which fills
+        # every table, is no guide) would overrun the budget
+        if now >= deadline or (it > 1 and now + (now - t_round) >= deadline):
             break
         t_round = now
         # prune and split

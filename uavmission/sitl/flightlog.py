@@ -98,6 +98,20 @@ class FlightLog:
         return max(int(np.searchsorted(self.wall_s, wall_s, side="left")) - 1, 0)
 
 
+def _crc_ok(frame: bytes, msgid: int, v2: bool) -> bool:
+    """The frame's X.25 checksum (with the message's CRC_EXTRA from pymavlink) is right."""
+    entry = mavlink.mavlink_map.get(msgid)
+    if entry is None:
+        return False
+    hlen = mavlink.HEADER_LEN_V2 if v2 else mavlink.HEADER_LEN_V1
+    plen = frame[1]
+    body = frame[1:hlen + plen]
+    crc = mavlink.x25crc(body)
+    crc.accumulate(bytes([entry.crc_extra]))
+    got = frame[hlen + plen] | (frame[hlen + plen + 1] << 8) if len(frame) >= hlen + plen + 2 else -1
+    return crc.crc == got
+
+
 def _iter_frames(data: bytes, source: str):
     """Yield (wall_s, msgid, frame bytes) for every record of a tlog."""
     v1, v2 = mavlink.PROTOCOL_MARKER_V1, mavlink.PROTOCOL_MARKER_V2
@@ -128,7 +142,13 @@ def _iter_frames(data: bytes, source: str):
         end = pos + 8 + flen
         if end > n:
             return
-        yield unpack_ts(data, pos)[0] * 1e-6, msgid, data[pos + 8:end]
+        frame = data[pos + 8:end]
+        # a record boundary is followed by another one (or the end); where it is not, only a
+        # frame whose checksum is right is believed (garbage in the log: resynchronise)
+        if end + 8 < n and data[end + 8] not in (v1, v2) and not _crc_ok(frame, msgid, magic == v2):
+            pos += 1
+            continue
+        yield unpack_ts(data, pos)[0] * 1e-6, msgid, frame
         pos = end
 
 

@@ -68,6 +68,7 @@ class _Recorder:
     """What the flight produced, in the shape :class:`FlightLog` needs."""
 
     sysid: int
+    compid: int | None = None
     gpi: list = field(default_factory=list)
     current: list = field(default_factory=list)
     reached: list = field(default_factory=list)
@@ -90,7 +91,9 @@ class _Recorder:
             self.texts.append((wall, str(msg.text)))
         elif typ == "HOME_POSITION":
             self.home = (msg.latitude / 1e7, msg.longitude / 1e7, msg.altitude / 1000.0)
-        elif typ == "HEARTBEAT" and msg.type != mavlink.MAV_TYPE_GCS:
+        elif (typ == "HEARTBEAT" and msg.type != mavlink.MAV_TYPE_GCS
+              and msg.autopilot != mavlink.MAV_AUTOPILOT_INVALID
+              and (self.compid is None or msg.get_srcComponent() == self.compid)):
             self.autopilot = int(msg.autopilot)
             key = (int(msg.base_mode), int(msg.custom_mode))
             if not self.modes or self.modes[-1][1:] != key:
@@ -132,7 +135,7 @@ class Flight:
         self.firmware = firmware
         self.opt = options
         self.progress = progress or (lambda text: None)
-        self.rec = _Recorder(sysid=self.ts)
+        self.rec = _Recorder(sysid=self.ts, compid=self.tc)
         self.vehicle_type = vehicle_type
         self.last_heartbeat = time.monotonic()
         self.armed = False
@@ -146,13 +149,19 @@ class Flight:
         if msg is None:
             return None
         self.rec.take(msg, time.time())
-        if msg.get_type() == "HEARTBEAT" and msg.get_srcSystem() == self.ts and msg.type != mavlink.MAV_TYPE_GCS:
+        if self._is_autopilot_heartbeat(msg):
             self.last_heartbeat = time.monotonic()
             self.base_mode, self.custom_mode = int(msg.base_mode), int(msg.custom_mode)
             self.armed = bool(msg.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
             if self.vehicle_type is None:
                 self.vehicle_type = int(msg.type)
         return msg
+
+    def _is_autopilot_heartbeat(self, msg) -> bool:
+        """The autopilot's own HEARTBEAT (not a camera, gimbal or GCS on the same system id)."""
+        return (msg.get_type() == "HEARTBEAT" and msg.get_srcSystem() == self.ts
+                and msg.get_srcComponent() == self.tc and msg.type != mavlink.MAV_TYPE_GCS
+                and msg.autopilot != mavlink.MAV_AUTOPILOT_INVALID)
 
     def _pump(self, seconds: float, until=None):
         """Receive for ``seconds`` (or until ``until(msg)`` is true); returns that message or None."""
@@ -259,8 +268,7 @@ class Flight:
 
     def start(self, mission: Mission) -> None:
         """Streams, current item, arm and AUTO in the order the firmware wants."""
-        if self._pump(self.opt.link_lost_s, lambda m: m.get_type() == "HEARTBEAT"
-                      and m.get_srcSystem() == self.ts) is None and self.custom_mode is None:
+        if self._pump(self.opt.link_lost_s, self._is_autopilot_heartbeat) is None and self.custom_mode is None:
             raise LinkError(f"no HEARTBEAT from system {self.ts} within {self.opt.link_lost_s:g} s")
         self.request_streams()
         first = 1 if self.firmware == "ardupilot" else 0
@@ -281,8 +289,7 @@ class Flight:
 
     def resume(self, mission: Mission, seq: int) -> None:
         """In the air, with ``mission`` just uploaded: make ``seq`` current and (re)enter AUTO."""
-        if self._pump(self.opt.link_lost_s, lambda m: m.get_type() == "HEARTBEAT"
-                      and m.get_srcSystem() == self.ts) is None:
+        if self._pump(self.opt.link_lost_s, self._is_autopilot_heartbeat) is None:
             raise LinkError(f"no HEARTBEAT from system {self.ts} within {self.opt.link_lost_s:g} s")
         if not self.armed:
             raise LinkError("the vehicle is no longer armed (landed?); the second mission is flown from the air")
@@ -292,8 +299,10 @@ class Flight:
         if not self.is_auto():
             self.set_auto()
 
-    def follow(self, mission: Mission, last_target_seq: int) -> str:
-        """Record until the mission is over (see the module docstring); returns why it ended."""
+    def follow(self, mission: Mission, last_target_seq: int, on_item=None) -> str:
+        """Record until the mission is over (see the module docstring); returns why it ended.
+
+        ``on_item(seq)`` is called each time the current item changes (for live reports)."""
         items = mission.items
         last_seq = len(items) - 1
         t0 = time.monotonic()
@@ -316,11 +325,13 @@ class Flight:
             if typ == "MISSION_CURRENT" and msg.seq != current:
                 current = int(msg.seq)
                 self.progress(f"item {current}/{last_seq}")
+                if on_item is not None:
+                    on_item(current)
                 if current > last_target_seq and 0 <= current < len(items) and items[current].command in NEVER_ENDING:
                     end_seen, why = now, f"past the last target, in item {current} (it does not end by itself)"
             elif typ == "MISSION_ITEM_REACHED" and msg.seq >= last_seq:
                 end_seen, why = now, "last item reached"
-            elif typ == "HEARTBEAT" and msg.type != mavlink.MAV_TYPE_GCS:
+            elif self._is_autopilot_heartbeat(msg):
                 if not self.armed:
                     end_seen, why = now, "the vehicle disarmed"
                 elif not self.is_auto():

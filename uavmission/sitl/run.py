@@ -244,9 +244,11 @@ def run(path: str | Path, connect: str, *, fly: bool = False, tlog: str | None =
             opt = replace(opt, timeout_s=limit)
             fl = Flight(link, ts, tc, chosen.mission.firmware, opt, say)
             _check_start_distance(fl, pr, chosen)
+            live = _LiveMisses(fl, pr, chosen, say)
             try:
                 fl.start(chosen.mission)
-                res.end_reason = fl.follow(chosen.mission, chosen.target_seqs[-1])
+                res.end_reason = fl.follow(chosen.mission, chosen.target_seqs[-1], on_item=live)
+                live.finish()
             finally:
                 chosen = _score_flight(res, fl, chosen, tlog)
             other = next((v for v in pr.variants if v is not chosen), None) if also_fly_other else None
@@ -261,8 +263,10 @@ def run(path: str | Path, connect: str, *, fly: bool = False, tlog: str | None =
                 fl2 = Flight(link, ts, tc, other.mission.firmware, opt2, say, vehicle_type=fl.vehicle_type)
                 try:
                     fl2.resume(other.mission, other.target_seqs[0])
+                    live2 = _LiveMisses(fl2, pr, other, say)
                     res.notes.append(f"{other.name} flown after {chosen.name}: "
-                                     + fl2.follow(other.mission, other.target_seqs[-1]))
+                                     + fl2.follow(other.mission, other.target_seqs[-1], on_item=live2))
+                    live2.finish()
                 finally:
                     other = _score_flight(res, fl2, other, tlog, primary=False)
     ex = pr.expect
@@ -275,6 +279,44 @@ def run(path: str | Path, connect: str, *, fly: bool = False, tlog: str | None =
         res.checks.append(Check("path length excess (flown/planned - 1)", ex.max_length_excess,
                                 sc.length_ratio - 1.0 if sc else None))
     return res
+
+
+class _LiveMisses:
+    """An ``on_item`` hook for :meth:`Flight.follow`: once the autopilot is past the *next*
+    target's item (the closest approach to a target can come after its own item is done --
+    Plane turns early), report the target's closest approach, interpolated along the track
+    recorded since the previous report; ``finish()`` reports the rest at the end."""
+
+    def __init__(self, fl, pr: Prepared, variant: Variant, say):
+        from .score import centre_of, local_frame
+        self.fl, self.say, self.t = fl, say, pr.targets
+        self.frame = local_frame(*centre_of(self.t.lat_deg, self.t.lon_deg))
+        self.seqs = list(variant.target_seqs)
+        self.next = 0            # index of the next target to report
+        self.start = 0           # first track row to search
+
+    def _report(self, i: int) -> None:
+        from .score import distance_to_polyline, to_xy
+        rows = self.fl.rec.gpi[self.start:]
+        if len(rows) >= 2:
+            arr = np.array(rows, dtype=float)
+            track = to_xy(self.frame, arr[:, 2] / 1e7, arr[:, 3] / 1e7)
+            tgt = to_xy(self.frame, [self.t.lat_deg[i]], [self.t.lon_deg[i]])
+            d = float(distance_to_polyline(tgt, track)[0])
+            self.say(f"{self.t.names[i]} (item {self.seqs[i]}) passed: closest approach {d:.1f} m")
+            # the next target's approach starts near this one's closest sample
+            dist = np.hypot(*(track - tgt[0]).T)
+            self.start += int(np.argmin(dist))
+
+    def __call__(self, current: int) -> None:
+        while self.next + 1 < len(self.seqs) and current > self.seqs[self.next + 1]:
+            self._report(self.next)
+            self.next += 1
+
+    def finish(self) -> None:
+        while self.next < len(self.seqs):
+            self._report(self.next)
+            self.next += 1
 
 
 def _replace_variant(pr: Prepared, variant: Variant, **changes) -> Variant:
@@ -350,15 +392,18 @@ def format_run(res: RunResult) -> str:
 
 
 def run_cli(args) -> int:
+    if args.plot and not args.fly:
+        raise InputError("--plot draws the flown track: it needs --fly")
+    if getattr(args, "fly_naive", False) and not args.fly:
+        raise InputError("--fly-naive needs --fly")
+
     def say(text):
         if not args.json:
             print(f"  .. {text}", file=sys.stderr)
     res = run(args.scenario, args.connect, fly=args.fly, tlog=args.tlog, timeout_s=args.timeout,
               naive=not args.no_naive, variant=getattr(args, "variant", None), progress=say,
               also_fly_other=getattr(args, "fly_naive", False))
-    if args.plot:
-        if not res.flown:
-            raise InputError("--plot needs a flight (--fly)")
+    if args.plot and res.flown:
         from .plot import plot_flight
         v = res.prepared.variant(res.flown)
         plot_flight(args.plot, *res.track, v.score, v.planned_path)

@@ -85,12 +85,12 @@ def point_segment_distances(points: np.ndarray, a: np.ndarray, b: np.ndarray):
     return np.hypot(q[..., 0] - p[..., 0], q[..., 1] - p[..., 1]), u
 
 
-@numba.njit(cache=True, parallel=True)
+@numba.njit(cache=True)
 def _dist_matrix(px, py, poly):  # pragma: no cover - compiled
     """(k, m) point-to-segment distances, point (px, py) to poly[j]..poly[j+1]."""
     k, m = len(px), len(poly) - 1
     out = np.empty((k, m))
-    for i in numba.prange(k):
+    for i in range(k):
         for j in range(m):
             ax, ay = poly[j, 0], poly[j, 1]
             dx, dy = poly[j + 1, 0] - ax, poly[j + 1, 1] - ay
@@ -104,12 +104,12 @@ def _dist_matrix(px, py, poly):  # pragma: no cover - compiled
     return out
 
 
-@numba.njit(cache=True, parallel=True)
+@numba.njit(cache=True)
 def _dist_min(px, py, poly):  # pragma: no cover - compiled
     """(k,) shortest distance from each point to the polyline."""
     k, m = len(px), len(poly) - 1
     out = np.empty(k)
-    for i in numba.prange(k):
+    for i in range(k):
         best = np.inf
         for j in range(m):
             ax, ay = poly[j, 0], poly[j, 1]

@@ -40,6 +40,11 @@ def fence_zones(mission: Mission) -> tuple[list[dict], list[Finding]]:
         if it.command in (POLY_IN, POLY_OUT):
             n = int(it.param1) if math.isfinite(it.param1) and it.param1 >= 1 else 0
             run = items[i:i + n] if n else []
+            if run and len(run) == n and not all(_in_range(r) for r in run):
+                f.append(error(it.seq, "fence-polygon", f"fence polygon starting at fence item {it.seq} has a "
+                                                        f"vertex outside latitude/longitude range"))
+                i += n
+                continue
             if n < 3 or len(run) < n or any(r.command != it.command for r in run):
                 f.append(error(it.seq, "fence-polygon", f"fence polygon starting at fence item {it.seq} declares "
                                                         f"{it.param1:g} vertices; needs >= 3 consecutive vertices"))
@@ -51,7 +56,10 @@ def fence_zones(mission: Mission) -> tuple[list[dict], list[Finding]]:
                           "seq": it.seq})
             i += n
         elif it.command in (CIRC_IN, CIRC_OUT):
-            if not (math.isfinite(it.param1) and it.param1 > 0):
+            if not _in_range(it):
+                f.append(error(it.seq, "fence-circle", f"fence circle (fence item {it.seq}) centre outside "
+                                                       f"latitude/longitude range"))
+            elif not (math.isfinite(it.param1) and it.param1 > 0):
                 f.append(error(it.seq, "fence-circle", f"fence circle (fence item {it.seq}) radius {it.param1:g}"))
             else:
                 zones.append({"kind": "circle", "inclusion": it.command == CIRC_IN,
@@ -61,6 +69,10 @@ def fence_zones(mission: Mission) -> tuple[list[dict], list[Finding]]:
         else:
             i += 1
     return zones, f
+
+
+def _in_range(it) -> bool:
+    return abs(it.x) <= 900_000_000 and abs(it.y) <= 1_800_000_000
 
 
 def _inside_polygon(x, y, px, py) -> np.ndarray:

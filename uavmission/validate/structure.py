@@ -477,7 +477,7 @@ def check_items(mission: Mission) -> list[Finding]:
         if it.command in HAS_LOCATION and it.frame in GLOBAL_FRAMES:
             if abs(it.x) > 900_000_000 or abs(it.y) > 1_800_000_000:
                 f.append(error(it.seq, "latlon-range",
-                               f"latitude {it.x / 1e7:g} / longitude {it.y / 1e7:g} out of range{tag}"))
+                               f"latitude {it.x / 1e7:.7f} / longitude {it.y / 1e7:.7f} out of range{tag}"))
         if it.mission_type == MISSION and it.command in NAV_POSITION and not math.isfinite(it.z) \
                 and it.seq not in pending:
             f.append(error(it.seq, "nan-altitude", f"{_name(it.command)} has no altitude (z = {it.z}){tag}"))

@@ -1,0 +1,158 @@
+"""``uavmission bench optimal``: certified gaps and times of the optimal planner.
+
+For n = 12, 15, ..., 30 and two families (``bench.instances``): the seed paper's
+(rho = 100 m, 1000 m square, adjacent points >= 2 rho apart; the same generator
+as ``bench paper``) and the close-spaced one (adjacent distances uniform in
+[0.5 rho, 3 rho]), ``--instances`` each, it runs ``plan_tour(method="optimal",
+gap=--gap, time_budget_s=--time-budget)`` and reports per n: the share
+certified within the gap, the average and maximum certified gap
+(length / lower_bound - 1), for the paper family the average ratio
+approx / optimal (approx tour length over the optimal planner's tour length;
+and over its certified bound, which bounds the true ratio from above), and the
+median and maximum wall time (plus median CPU time: the machine is shared).
+Then one row per size in ``--large`` (default 100 and 1000 points) with the
+times and the gap reached within the budget.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .._io import atomic_write
+from ..errors import InputError
+from .instances import PAPER_RHO_M, PAPER_SIZES, instances
+
+FAMILIES = ("paper", "close")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--instances", type=int, default=100, metavar="N",
+                        help="instances per family and number of points (default 100)")
+    parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    parser.add_argument("--sizes", type=str, default=",".join(map(str, PAPER_SIZES)),
+                        help="comma-separated numbers of points (default 12,15,...,30)")
+    parser.add_argument("--families", type=str, default="paper,close",
+                        help="instance families, comma-separated (default paper,close)")
+    parser.add_argument("--gap", type=float, default=1e-3, help="target certified gap (default 1e-3)")
+    parser.add_argument("--time-budget", type=float, default=10.0, metavar="S",
+                        help="time budget per instance, seconds (default 10)")
+    parser.add_argument("--large", type=str, default="100,1000",
+                        help="sizes timed on a few instances after the table (default 100,1000; "
+                             "empty for none)")
+    parser.add_argument("--large-instances", type=int, default=3, metavar="N",
+                        help="instances per family for each --large size (default 3)")
+    parser.add_argument("--json", metavar="FILE", default=None, help="also write the results as JSON")
+
+
+def _int_list(name: str, text: str, minimum: int) -> list[int]:
+    try:
+        vals = [int(s) for s in text.split(",") if s.strip()]
+    except ValueError:
+        raise InputError(f"{name} must be comma-separated integers, got {text!r}") from None
+    if any(v < minimum for v in vals):
+        raise InputError(f"{name} must list numbers >= {minimum}, got {text!r}")
+    return vals
+
+
+def measure(family: str, n: int, count: int, seed: int, gap: float = 1e-3,
+            time_budget_s: float = 10.0) -> dict:
+    """Certified gaps, approx ratios and times for ``count`` instances of ``family``."""
+    from ..errors import PlanningError
+    from ..plan import plan_tour
+    gaps, wall, cpu, ratio, ratio_lb, lengths, bounds = [], [], [], [], [], [], []
+    for pts in instances(family, n, count, seed):
+        c0 = time.process_time()
+        t0 = time.perf_counter()
+        tour = plan_tour(pts, PAPER_RHO_M, method="optimal", gap=gap, time_budget_s=time_budget_s)
+        wall.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
+        gaps.append(tour.gap)
+        lengths.append(tour.length)
+        bounds.append(tour.lower_bound)
+        if family == "paper":
+            try:
+                ap = plan_tour(pts, PAPER_RHO_M, method="approx", lower_bound=False)
+            except PlanningError:
+                continue
+            ratio.append(ap.length / tour.length)
+            ratio_lb.append(ap.length / tour.lower_bound)
+    g = np.array(gaps)
+    row = {"family": family, "n": n, "instances": count, "gap_target": gap,
+           "certified": int(np.sum(g <= gap)), "avg_gap": float(g.mean()), "max_gap": float(g.max()),
+           "time_s_median": float(np.median(wall)), "time_s_max": float(np.max(wall)),
+           "cpu_s_median": float(np.median(cpu)),
+           "gaps": [float(x) for x in g], "times_s": wall, "lengths_m": lengths, "bounds_m": bounds}
+    if ratio:
+        row["avg_approx_over_optimal"] = float(np.mean(ratio))
+        row["max_approx_over_optimal"] = float(np.max(ratio))
+        row["avg_approx_over_bound"] = float(np.mean(ratio_lb))
+    return row
+
+
+def _warm_up() -> None:
+    """Compile/load the numba kernels once so the first row is not charged for it."""
+    from ..plan import plan_tour
+    pts = instances("paper", 6, 1, 12345)[0]
+    plan_tour(pts, PAPER_RHO_M, method="optimal", time_budget_s=2.0)
+    plan_tour(pts, PAPER_RHO_M, method="approx", lower_bound=False)
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.instances < 1:
+        raise InputError(f"--instances must be >= 1, got {args.instances}")
+    if not (args.gap >= 0 and math.isfinite(args.gap)):
+        raise InputError(f"--gap must be a finite number >= 0, got {args.gap}")
+    if not args.time_budget > 0:
+        raise InputError(f"--time-budget must be > 0, got {args.time_budget}")
+    sizes = _int_list("--sizes", args.sizes, 2)
+    large = _int_list("--large", args.large, 2)
+    fams = [f.strip() for f in args.families.split(",") if f.strip()]
+    for f in fams:
+        if f not in FAMILIES:
+            raise InputError(f"--families: unknown family {f!r}; expected paper or close")
+    if args.json:  # fail before minutes of work, not after
+        folder = Path(args.json).parent
+        if not (folder if str(folder) else Path(".")).is_dir():
+            raise InputError(f"{args.json}: output folder {folder} does not exist")
+    _warm_up()
+    out = sys.stdout
+    out.write(f"Optimal planner: {args.instances} instances per family and n, rho = {PAPER_RHO_M:g} m, "
+              f"gap {args.gap:g}, budget {args.time_budget:g} s, seed {args.seed}\n")
+    head = (f"{'family':>6} {'n':>4} {'cert':>7} {'avg gap %':>9} {'max gap %':>9} "
+            f"{'approx/opt':>10} {'med s':>7} {'max s':>7} {'med cpu s':>9}")
+    out.write(head + "\n" + "-" * len(head) + "\n")
+    rows = []
+    for fam in fams:
+        for n in sizes:
+            row = measure(fam, n, args.instances, args.seed, args.gap, args.time_budget)
+            rows.append(row)
+            ratio = f"{row['avg_approx_over_optimal']:.4f}" if "avg_approx_over_optimal" in row else "-"
+            out.write(f"{fam:>6} {n:>4} {row['certified']:>3}/{row['instances']:<3} "
+                      f"{100 * row['avg_gap']:>9.4f} {100 * row['max_gap']:>9.4f} {ratio:>10} "
+                      f"{row['time_s_median']:>7.3f} {row['time_s_max']:>7.3f} {row['cpu_s_median']:>9.3f}\n")
+            out.flush()
+    big = []
+    for n in large:
+        for fam in fams:
+            row = measure(fam, n, args.large_instances, args.seed, args.gap, args.time_budget)
+            big.append(row)
+            ratio = f"{row['avg_approx_over_optimal']:.4f}" if "avg_approx_over_optimal" in row else "-"
+            out.write(f"{fam:>6} {n:>4} {row['certified']:>3}/{row['instances']:<3} "
+                      f"{100 * row['avg_gap']:>9.4f} {100 * row['max_gap']:>9.4f} {ratio:>10} "
+                      f"{row['time_s_median']:>7.3f} {row['time_s_max']:>7.3f} {row['cpu_s_median']:>9.3f}\n")
+            out.flush()
+    if args.json:
+        doc = {"benchmark": "optimal", "rho_m": PAPER_RHO_M, "seed": args.seed, "gap": args.gap,
+               "time_budget_s": args.time_budget, "rows": rows, "large": big,
+               "machine": {"python": platform.python_version(), "machine": platform.machine(),
+                           "processor": platform.processor()}}
+        atomic_write(args.json, json.dumps(doc, indent=1))
+    return 0
