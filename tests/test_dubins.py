@@ -346,3 +346,18 @@ def test_lsl_arcs_agree_with_lsl_length_at_the_sweep_edge(delta_psi, dh):
     assert abs(t + p + q - length) < 1e-9
     end, _ = integrate((0, 0, h0), "LSL", (t, p, q), 1.0, steps_per_rho=2000)
     assert pose_error(end, (goal[0], goal[1], h1)) < 1e-6
+
+
+def test_kernel_sincos_and_atan2_against_libm():
+    # the kernels' own branch-free sin/cos and atan2 (vectorisable polynomials)
+    from uavmission.dubins import kernel as K
+    rng = np.random.default_rng(5)
+    x = np.concatenate([rng.uniform(-8, 8, 200_000), rng.uniform(-2e5, 2e5, 50_000),
+                        [0.0, -0.0, np.pi / 4, np.pi / 2, np.pi, -np.pi, 2 * np.pi, 1e-300, 1e12]])
+    s, c = K._sincos(x)
+    assert np.max(np.abs(s - np.sin(x))) <= 4.5e-16
+    assert np.max(np.abs(c - np.cos(x))) <= 4.5e-16
+    y = np.concatenate([[0.0, 0.0, 1.0, -1.0, 0.0, 1.0, -1.0], rng.normal(size=3000) * 10.0 ** rng.integers(-8, 8, 3000)])
+    xx = np.concatenate([[1.0, -1.0, 0.0, 0.0, 0.0, 1.0, -1.0], rng.normal(size=3000) * 10.0 ** rng.integers(-8, 8, 3000)])
+    got = np.array([K._atan2(a, b) for a, b in zip(y, xx)])
+    assert np.max(np.abs(got - np.arctan2(y, xx))) <= 1e-15

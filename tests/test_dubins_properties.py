@@ -73,9 +73,10 @@ def test_heading_period(q0, q1, rho):
 def test_bounds_and_path_end(q0, q1, rho):
     length = float(shortest_length(q0, q1, rho))
     d = math.hypot(q1[0] - q0[0], q1[1] - q0[1])
-    # never shorter than the straight distance; never longer than the LSL bound:
-    # the centre line is at most d + 2 rho, the two arcs less than 4 pi rho together
-    assert length >= d * (1 - 1e-12) - 1e-9
+    # never shorter than the straight distance (up to the kernel's 1e-9 rho
+    # tangency/snap tolerances, which compose to a few 1e-9 rho); never longer than
+    # the LSL bound: the centre line is at most d + 2 rho, the arcs < 4 pi rho together
+    assert length >= d * (1 - 1e-12) - 1e-8 * rho
     assert length <= d + 2 * rho + 4 * math.pi * rho + 1e-9
     path = shortest_path(q0, q1, rho)
     assert close(path.length, length, rho)

@@ -388,3 +388,40 @@ def test_progress_reports_fractions():
     plan_optimal(paper_instance(15, 2), RHO, progress=lambda f, m: calls.append((f, m)))
     assert calls
     assert all(0.0 <= f <= 1.0 and isinstance(m, str) for f, m in calls)
+
+
+def test_bench_optimal_small_run_writes_consistent_json(tmp_path, capsys):
+    import argparse
+    import json
+
+    from uavmission.bench import optimal as bench
+    parser = argparse.ArgumentParser()
+    bench.add_arguments(parser)
+    out = tmp_path / "b.json"
+    args = parser.parse_args(["--instances", "2", "--sizes", "6", "--large", "", "--json", str(out)])
+    assert bench.run(args) == 0
+    doc = json.loads(out.read_text())
+    assert {r["family"] for r in doc["rows"]} == {"paper", "close"}
+    for r in doc["rows"]:
+        g = [ln / lb - 1 for ln, lb in zip(r["lengths_m"], r["bounds_m"])]
+        assert r["gaps"] == pytest.approx(g, rel=1e-9, abs=1e-15)
+        assert r["max_gap"] == pytest.approx(max(g), abs=1e-15)
+        assert r["certified"] == sum(x <= 1e-3 for x in r["gaps"])
+    assert "paper" in capsys.readouterr().out
+    bad = parser.parse_args(["--families", "nope"])
+    from uavmission.errors import InputError
+    with pytest.raises(InputError, match="nope"):
+        bench.run(bad)
+
+
+def test_bad_arguments_are_one_line_planning_errors():
+    pts = np.array([[0.0, 0.0], [400.0, 0.0]])
+    for kw, word in (({"time_budget_s": 0}, "time_budget_s"), ({"intervals": 0}, "intervals"),
+                     ({"start_heading": float("nan")}, "start_heading"),
+                     ({"end_heading": "x"}, "end_heading")):
+        with pytest.raises(PlanningError, match=word):
+            plan_optimal(pts, RHO, **kw)
+    with pytest.raises(PlanningError, match="point 1"):
+        plan_optimal(np.array([[0.0, 0.0], [np.nan, 1.0]]), RHO)
+    with pytest.raises(PlanningError, match="turn radius"):
+        plan_optimal(pts, -1.0)

@@ -39,7 +39,7 @@ class PeerVehicle:
     def __init__(self, port: int, *, autopilot=mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, reject_arm: int = 0,
                  ignore_mode: bool = False, leave_auto_at: int | None = None, speed_mps: float = 22.0,
                  dt_s: float = 0.5, wall_step_s: float = 0.004, mission: list | None = None,
-                 gimbal: bool = False):
+                 gimbal: bool = False, home=HOME, no_fix_steps: int = 0):
         self.conn = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}", source_system=1, source_component=1,
                                                dialect="ardupilotmega")
         self.autopilot = autopilot
@@ -52,7 +52,9 @@ class PeerVehicle:
         self.mode = 0
         self.current = 0
         self.t_boot_ms = 10_000
-        self.frame = LocalFrame(HOME[0], HOME[1])
+        self.home = home
+        self.no_fix_steps = no_fix_steps   # positions near 0, 0 first, as ArduPlane before its GPS fix
+        self.frame = LocalFrame(home[0], home[1])
         self.xy = np.zeros(2)
         self.alt = 0.0
         self.vel = np.zeros(2)
@@ -188,9 +190,11 @@ class PeerVehicle:
             self.t_boot_ms += int(self.dt * 1000)
             self._advance()
             lat, lon = self.frame.to_geodetic(self.xy[0], self.xy[1])
+            if k < self.no_fix_steps:
+                lat, lon = 0.0002195, -0.0000133
             self.send(mavlink.MAVLink_global_position_int_message(
                 self.t_boot_ms, int(round(float(lat) * 1e7)), int(round(float(lon) * 1e7)),
-                int((HOME[2] + self.alt) * 1000), int(self.alt * 1000), int(self.vel[1] * 100),
+                int((self.home[2] + self.alt) * 1000), int(self.alt * 1000), int(self.vel[1] * 100),
                 int(self.vel[0] * 100), 0, 0))
             k += 1
             if k % 2 == 0:
@@ -295,8 +299,8 @@ def _mission(n_wp=3):
 def _flight(port, firmware="ardupilot", **opt):
     link = Link(f"udpout:127.0.0.1:{port}")
     ts, tc = link.wait_vehicle(5)
-    options = FlyOptions(**{"arm_timeout_s": 10, "arm_retry_s": 0.2, "command_timeout_s": 0.5,
-                            "confirm_timeout_s": 1.0, "settle_s": 0.2, **opt})
+    options = FlyOptions(**{"arm_timeout_s": 10, "arm_retry_s": 0.2, "command_timeout_s": 1.0,
+                            "confirm_timeout_s": 2.0, "settle_s": 0.2, **opt})
     notes = []
     return link, Flight(link, ts, tc, firmware, options, notes.append), notes
 
@@ -399,3 +403,36 @@ def test_fly_naive_after_dubins_scores_both_side_by_side(tmp_path, monkeypatch):
     text = format_run(res)
     row = next(line for line in text.splitlines() if line.strip().startswith("miss max m"))
     assert len(row.split()) == 5 and "-" not in row.split()[3:]
+
+
+def test_flying_waits_for_a_position_fix_and_refuses_a_far_away_vehicle(tmp_path):
+    from uavmission.sitl.run import _check_start_distance, prepare
+    scen = tmp_path / "peer.toml"
+    scen.write_text(SCENARIO)
+    pr = prepare(scen, naive=False)
+    port = free_udp_port()
+    # near 0, 0 for the first 100 steps (no fix yet), then at home: accepted
+    with PeerVehicle(port, no_fix_steps=100):
+        link, fl, _ = _flight(port)
+        with link:
+            _check_start_distance(fl, pr, pr.variants[0], wait_s=10.0)
+    port = free_udp_port()
+    with PeerVehicle(port, home=(-35.363261, 149.165230, 584.0)):   # ArduPilot's default SITL home
+        link, fl, _ = _flight(port)
+        with link, pytest.raises(LinkError, match=r"-35.36326\d, 149.16523\d, \d+ km from the first target"):
+            _check_start_distance(fl, pr, pr.variants[0], wait_s=1.0)
+
+
+def test_a_failed_flight_still_reports_what_was_flown(tmp_path, capsys):
+    """The vehicle leaves AUTO half way: exit 1, the error, and the score of the part flown."""
+    scen = tmp_path / "peer.toml"
+    scen.write_text(SCENARIO)
+    port = free_udp_port()
+    with PeerVehicle(port, leave_auto_at=7):
+        rc = main(["sitl", "run", str(scen), "--connect", f"udpout:127.0.0.1:{port}", "--fly", "--json"])
+    doc = json.loads(capsys.readouterr().out)
+    assert rc == 1 and doc["ok"] is False
+    assert "left AUTO (now RTL) at item 7" in doc["flight_error"]
+    misses = [t["miss_m"] for t in doc["variants"][0]["score"]["targets"]]
+    assert misses[0] < 0.05 and misses[-1] > 50          # T1 was passed, T3 never reached
+    assert {c["name"]: c["ok"] for c in doc["checks"]}["max target miss"] is False

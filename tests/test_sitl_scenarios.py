@@ -161,6 +161,18 @@ def test_run_refuses_to_upload_a_mission_with_errors(tmp_path):
     assert "validation error" in res.notes[0]
 
 
+def test_cli_mission_file_with_unflyable_turns_is_not_uploaded(tmp_path, capsys):
+    from uavmission.formats import write_mission
+    pr = prepare(ROOT / "sitl_scenarios" / "zigzag_tight.toml")
+    plan = tmp_path / "naive.plan"
+    write_mission(plan, pr.variants[1].mission)
+    rc = main(["sitl", "run", str(plan), "--connect", "udpout:127.0.0.1:9", "--radius", "80", "--json"])
+    doc = json.loads(capsys.readouterr().out)
+    assert rc == 1 and doc["uploaded"] is None and doc["ok"] is False
+    assert doc["variants"][0]["validate"]["errors"] >= 1
+    assert any("not uploaded" in n for n in doc["notes"])
+
+
 def test_no_vehicle_is_a_link_error_exit_1(capsys):
     from uavmission.errors import LinkError
     port = free_udp_port()

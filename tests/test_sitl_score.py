@@ -164,7 +164,7 @@ def test_auto_flight_loiter_radius(auto):
 # ----------------------------------------------------------------------------- geometry vs brute force
 def test_fit_circle_recovers_known_circle():
     rng = np.random.default_rng(7)
-    a = rng.uniform(0, 1.5 * np.pi, 400)  # an arc, not the full circle: Kasa alone is biased here
+    a = rng.uniform(0, 1.5 * np.pi, 400)  # three quarters of the circle, noisy radius
     r = 134.7 + rng.normal(0, 0.5, a.size)
     cx, cy, rr = fit_circle(250 + r * np.cos(a), -40 + r * np.sin(a))
     assert (cx, cy, rr) == pytest.approx((250, -40, 134.7), abs=0.15)
@@ -293,3 +293,43 @@ def test_flight_log_framing_v1_v2_signed_and_garbage(tmp_path):
     assert log.sysid == 1 and log.autopilot == mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA
     assert list(log.t_s) == [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]
     assert list(np.round(log.lat_deg * 1e7).astype(int)) == [473977420 + 1000 * k for k in range(6)]
+
+
+def test_public_log_with_an_incomplete_mission_transfer():
+    """ArduPilot quadplane SITL (UAVLogViewer's vtol.tlog): its README says MISSION_COUNT 14 but only
+    items 0-4 in the log (0-2 as MISSION_ITEM_INT, 3-4 as legacy MISSION_ITEM)."""
+    log = read_flight_log(SITL / "uavlogviewer_vtol.tlog")
+    assert [it.seq for it in log.mission] == [0, 1, 2, 3, 4]
+    assert "5 of 14 items seen" in log.mission_note
+    assert log.autopilot == 3 and len(log) > 100
+    sc = score_log(log)
+    assert any("5 of 14" in n for n in sc.notes)
+
+
+def test_flight_log_reader_never_crashes_on_damaged_logs(tmp_path):
+    """Cuts, flipped bytes and noise in a real log: a FlightLog or an InputError, nothing else."""
+    from hypothesis import HealthCheck, given, settings
+    from hypothesis import strategies as st
+    real = (FLIGHTS / "naive.tlog").read_bytes()[:60_000]
+
+    @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+    @given(cut=st.integers(0, len(real)), flips=st.lists(st.tuples(st.integers(0, len(real) - 1),
+                                                                   st.integers(0, 255)), max_size=40),
+           noise=st.binary(max_size=300), at=st.integers(0, len(real)))
+    def check(cut, flips, noise, at):
+        data = bytearray(real[:cut])
+        for i, b in flips:
+            if i < len(data):
+                data[i] = b
+        data[min(at, len(data)):min(at, len(data))] = noise
+        p = tmp_path / "damaged.tlog"
+        p.write_bytes(bytes(data))
+        try:
+            log = read_flight_log(p)
+        except InputError as exc:
+            assert str(p) in str(exc)
+            return
+        assert len(log) >= 1 and np.all(np.diff(log.t_s) > 0)
+        assert np.all(np.abs(log.lat_deg) <= 90) and np.all(np.abs(log.lon_deg) <= 180)
+
+    check()

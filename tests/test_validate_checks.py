@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 import pytest
 from pyproj import Transformer
 
@@ -440,3 +439,59 @@ def test_acceptance_radius_must_contain_the_fly_by_turn_on_px4():
     assert not with_acc(1.1 * miss, "px4").by_code("wp-not-reached")
     assert not with_acc(0.0, "px4").by_code("wp-not-reached")           # 0: the autopilot's default
     assert not with_acc(0.9 * miss, "ardupilot").by_code("wp-not-reached")   # Plane also passes the line
+
+
+def test_ardupilot_frames_only_matter_for_items_with_a_position():
+    m = mission_from_xy([(0.0, 0.0), (500.0, 0.0)])
+    local = _with(m, 3, frame=M.MAV_FRAME_LOCAL_NED)
+    assert [f.seq for f in validate_mission(local).by_code("unsupported-frame")] == [3]
+    speed = Mission(items=m.items + (MissionItem(seq=4, frame=M.MAV_FRAME_LOCAL_NED,
+                                                 command=M.MAV_CMD_DO_CHANGE_SPEED, param2=20.0),),
+                    firmware="ardupilot", home=HOME)
+    assert not validate_mission(speed).by_code("unsupported-frame")
+
+
+def test_geofence_inclusion_groups():
+    # MAVLink: inside ALL zones of a group, inside at least ONE group
+    xy = [(0.0, 0.0), (500.0, 0.0)]
+    def circle(x, r, group, seq):
+        it = fence_circle(x, 0.0, r, seq=seq)
+        return MissionItem(**{**it.__dict__, "param2": float(group)})
+    # one group of two circles: both must contain the waypoints -> (500, 0) is outside the small one
+    same = [circle(0.0, 700.0, 0, 0), circle(0.0, 100.0, 0, 1)]
+    assert [f.seq for f in validate_mission(mission_from_xy(xy, fence=same)).by_code("outside-fence")] == [3]
+    # two groups: each waypoint inside one of them is fine
+    two = [circle(0.0, 100.0, 1, 0), circle(500.0, 100.0, 2, 1)]
+    assert not validate_mission(mission_from_xy(xy, fence=two)).by_code("outside-fence")
+
+
+@pytest.mark.parametrize("second_sign, straight_m, n2", [(1, 2.0, 9), (-1, 2.0, 9), (1, 60.0, 1), (1, 60.0, 2),
+                                                      (-1, 0.0, 9), (1, 400.0, 3)])
+def test_two_arcs_joined_by_a_very_short_straight(second_sign, straight_m, n2):
+    # LSL / LSR Dubins shapes sampled every 10 deg with a 2 m straight between the arcs: the
+    # arc ends are tangent to the straight, so no fillet has to fit into the 2 m
+    R, step = 90.0, math.radians(10.0)
+    pts = [(-300.0, 0.0)]
+    x, y, h = 0.0, 0.0, 0.0
+    def arc(x, y, h, sign, n):
+        cx, cy = x - sign * R * math.sin(h), y + sign * R * math.cos(h)
+        out = []
+        for _ in range(n):
+            h += sign * step
+            x, y = cx + sign * R * math.sin(h), cy - sign * R * math.cos(h)
+            out.append((x, y))
+        return out, x, y, h
+    pts.append((x, y))
+    a1, x, y, h = arc(x, y, h, 1, 9)
+    pts += a1
+    if straight_m > 0:
+        x, y = x + straight_m * math.cos(h), y + straight_m * math.sin(h)
+        pts.append((x, y))
+    a2, x, y, h = arc(x, y, h, second_sign, n2)
+    pts += a2
+    pts.append((x + 300.0 * math.cos(h), y + 300.0 * math.sin(h)))
+    m = mission_from_xy(pts)
+    ok = validate_mission(m, radius_m=R)
+    assert ok.ok, ok.to_table()
+    assert all(t.implied_radius_m >= R * 0.999 for t in ok.turns)
+    assert not validate_mission(m, radius_m=1.03 * R).ok

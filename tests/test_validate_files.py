@@ -201,6 +201,7 @@ def test_validator_reads_the_same_items_as_the_formats_reader(name):
 
 @pytest.mark.parametrize("argv, words", [
     (["--bank", "30"], "--bank needs --airspeed"),
+    (["--l1-period", "15"], "--l1-period needs --airspeed"),
     (["--radius", "50", "--airspeed", "20"], "not allowed with"),
     (["--radius", "-5"], "positive"),
     (["--max-items", "0"], "at least 1"),
@@ -219,3 +220,29 @@ def test_argparse_errors_exit_2():
     with pytest.raises(SystemExit) as exc:
         main(["validate", str(D / "mission_planner_sample.txt"), "--radius", "abc"])
     assert exc.value.code == 2
+
+
+def test_turns_listing(capsys):
+    assert main(["validate", str(D / "flights_naive.tlog"), "--radius", "80", "--turns"]) == 1
+    out = capsys.readouterr().out.splitlines()
+    rows = [ln.split() for ln in out if ln.strip().endswith(("yes", "NO"))]
+    assert len(rows) == 9 and {r[0] for r in rows if r[-1] == "NO"} == {"4", "5"}
+    assert out[-1].startswith("FAILED")
+
+
+def test_recorded_flights_with_the_sitl_parameters(capsys):
+    # the flights' README: AIRSPEED_CRUISE 22, ROLL_LIMIT_DEG 65, NAVL1_PERIOD 15, NAVL1_DAMPING 0.75;
+    # L1 cannot turn tighter than L1 / (4 zeta^2) with L1 = zeta * P * V / pi (~37 m measured), so the
+    # rho = 23 m plan is not flyable as drawn (it deviated 54.5 m from the plan) and rho = 80 m is
+    import math
+    zeta, period, v = 0.75, 15.0, 22.0
+    l1_limit = zeta * period * v / math.pi / (4 * zeta ** 2)
+    bank = v ** 2 / (9.80665 * math.tan(math.radians(65.0)))
+    args = ["--airspeed", "22", "--bank", "65", "--l1-period", "15", "--l1-damping", "0.75", "--firmware",
+            "ardupilot", "--json"]
+    assert main(["validate", str(D / "flights_dubins_r023_acc40.tlog")] + args) == 1
+    out = json.loads(capsys.readouterr().out)
+    assert out["radius_m"] == pytest.approx(max(l1_limit, bank), rel=1e-9)
+    tight = [f for f in out["findings"] if f["code"] == "arc-too-tight"]
+    assert tight and all("radius 23.0 m" in f["message"] for f in tight)
+    assert main(["validate", str(D / "flights_dubins_r080_acc80.tlog")] + args) == 0

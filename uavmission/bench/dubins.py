@@ -35,23 +35,23 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help=f"heading grid sizes (default {' '.join(map(str, KS))})")
 
 
-def _best_time(fn, repeat: int, min_time: float = 0.05) -> float:
-    """Best wall time of one call of fn (each sample loops until min_time)."""
+def _best_time(fn, repeat: int, min_time: float = 0.05, clock=time.perf_counter) -> float:
+    """Best time of one call of fn by ``clock`` (each sample loops until min_time of it)."""
     best = float("inf")
     for _ in range(max(repeat, 1)):
         n = 0
-        t0 = time.perf_counter()
+        t0 = clock()
         while True:
             fn()
             n += 1
-            el = time.perf_counter() - t0
+            el = clock() - t0
             if el >= min_time:
                 break
         best = min(best, el / n)
     return best
 
 
-def _grid_ns(pairs, k: int, rho: float, repeat: int) -> float:
+def _grid_ns(pairs, k: int, rho: float, repeat: int, clock=time.perf_counter) -> float:
     import numpy as np
     from ..dubins import length_matrix
 
@@ -64,7 +64,7 @@ def _grid_ns(pairs, k: int, rho: float, repeat: int) -> float:
             length_matrix(p0, p1, h, h, rho)
 
     go()
-    return _best_time(go, repeat) / (len(pts) * k * k) * 1e9
+    return _best_time(go, repeat, clock=clock) / (len(pts) * k * k) * 1e9
 
 
 def run(args) -> int:
@@ -91,7 +91,8 @@ def run(args) -> int:
 
     rows = []
     print(f"uavmission bench dubins   (numba threads: {threads}; first calls incl. JIT/cache load: {warm_s:.2f} s)")
-    print(f"{'k':>5} {'far ns/path':>12} {'far 1-core':>11} {'close ns/path':>14} {'close 1-core':>13}")
+    print("ns per path, wall clock on all threads / on one thread / CPU time of that one thread")
+    print(f"{'k':>5} {'far all':>9} {'far 1':>7} {'far cpu':>8} {'close all':>10} {'close 1':>8} {'close cpu':>10}")
     for k in args.k:
         far = _grid_ns(FAR, k, rho, args.repeat)
         close = _grid_ns(CLOSE, k, rho, args.repeat)
@@ -99,10 +100,13 @@ def run(args) -> int:
         try:
             far1 = _grid_ns(FAR, k, rho, args.repeat)
             close1 = _grid_ns(CLOSE, k, rho, args.repeat)
+            farc = _grid_ns(FAR, k, rho, args.repeat, clock=time.thread_time)
+            closec = _grid_ns(CLOSE, k, rho, args.repeat, clock=time.thread_time)
         finally:
             numba.set_num_threads(threads)
-        rows.append(dict(k=k, far_ns=far, far_1core_ns=far1, close_ns=close, close_1core_ns=close1))
-        print(f"{k:>5} {far:>12.1f} {far1:>11.1f} {close:>14.1f} {close1:>13.1f}")
+        rows.append(dict(k=k, far_ns=far, far_1thread_ns=far1, far_1thread_cpu_ns=farc,
+                         close_ns=close, close_1thread_ns=close1, close_1thread_cpu_ns=closec))
+        print(f"{k:>5} {far:>9.1f} {far1:>7.1f} {farc:>8.1f} {close:>10.1f} {close1:>8.1f} {closec:>10.1f}")
 
     rng = np.random.default_rng(0)
     # a 50-point tour, neighbours 2..12 rho apart
@@ -131,10 +135,13 @@ def run(args) -> int:
 
     sp_us = _best_time(paths, args.repeat) / len(qa) * 1e6
     print(f"shortest_path, single pair: {sp_us:.2f} us")
-    best_far = min(r["far_ns"] for r in rows)
-    worst_far = max(r["far_ns"] for r in rows)
-    print(f"goal <= {GOAL_NS:.0f} ns/path (batched, both cores): far pairs {best_far:.1f}..{worst_far:.1f} ns "
-          f"-> {'met' if worst_far <= GOAL_NS else 'NOT met'}")
+    worst = max(max(r["far_ns"], r["close_ns"]) for r in rows)
+    worst_cpu = max(max(r["far_1thread_cpu_ns"], r["close_1thread_cpu_ns"]) for r in rows)
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(f"goal <= {GOAL_NS:.0f} ns/path batched: worst wall {worst:.1f} ns "
+          f"({'met' if worst <= GOAL_NS else 'not met'}), worst one-thread CPU {worst_cpu:.1f} ns "
+          f"({'met' if worst_cpu <= GOAL_NS else 'not met'}); load average {load:.2f} "
+          f"(wall figures include other processes' use of the cores)")
 
     if args.json:
         from .._io import atomic_write
@@ -142,6 +149,7 @@ def run(args) -> int:
             benchmark="dubins", date=time.strftime("%Y-%m-%d"), machine=platform.machine(),
             cpus=os.cpu_count(), python=platform.python_version(), numba=numba.__version__,
             numpy=np.__version__, threads=threads, warmup_s=warm_s, rho_m=rho,
+            load_average=os.getloadavg()[0] if hasattr(os, "getloadavg") else None,
             far_offsets_rho=FAR, close_offsets_rho=CLOSE, grid=rows,
             length_matrices_50pts_k64_ns=mats_ns, shortest_length_pair_ns=pair_ns,
             shortest_path_us=sp_us, goal_ns=GOAL_NS)

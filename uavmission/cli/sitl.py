@@ -29,6 +29,10 @@ def register(sub) -> None:
     r.add_argument("--fly-naive", action="store_true",
                    help="with --fly: then upload the naive mission and fly it from the air, scoring both")
     r.add_argument("--no-naive", action="store_true", help="do not build the naive comparison mission")
+    r.add_argument("--radius", type=float, metavar="M",
+                   help="mission file only: turn radius its turns are validated against")
+    r.add_argument("--airspeed", type=float, metavar="M/S",
+                   help="mission file only: airspeed (turn radius from the firmware's bank limit) for validation")
     r.add_argument("--variant", choices=("dubins", "naive"), default=None,
                    help="which of the scenario's missions goes up (and flies); default: dubins")
     r.add_argument("--json", action="store_true", help="print the result as JSON")

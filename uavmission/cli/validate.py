@@ -54,6 +54,10 @@ def register(sub) -> None:
                         "(bank limit, and ArduPlane's L1 limit)")
     p.add_argument("--bank", type=_positive, metavar="DEG", help="bank limit with --airspeed (default: firmware's)")
     p.add_argument("--wind", type=_finite, default=0.0, metavar="M/S", help="wind speed with --airspeed (m/s)")
+    p.add_argument("--l1-period", type=_positive, metavar="S",
+                   help="ArduPlane NAVL1_PERIOD with --airspeed (default: the firmware's, 17 s)")
+    p.add_argument("--l1-damping", type=_positive, metavar="Z",
+                   help="ArduPlane NAVL1_DAMPING with --airspeed (default 0.75)")
     p.add_argument("--firmware", choices=("ardupilot", "px4", "generic"),
                    help="rules to apply (default: the file's own firmware)")
     p.add_argument("--min-alt", type=_finite, metavar="M", help="lowest allowed altitude above home (m)")
@@ -64,6 +68,8 @@ def register(sub) -> None:
     p.add_argument("--targets", metavar="FILE", help="targets file: every target must be passed")
     p.add_argument("--target-tolerance", type=_positive, default=10.0, metavar="M",
                    help="how close the path must pass each target (m, default 10)")
+    p.add_argument("--turns", action="store_true",
+                   help="also list every checked turn with the radius it implies")
     p.add_argument("--json", action="store_true", help="machine-readable report on stdout")
     p.set_defaults(func=run)
 
@@ -71,8 +77,9 @@ def register(sub) -> None:
 def run(args) -> int:
     from ..errors import InputError
     from ..validate import validate_file
-    if args.bank is not None and args.airspeed is None:
-        raise InputError("--bank needs --airspeed")
+    for name in ("bank", "l1_period", "l1_damping"):
+        if getattr(args, name) is not None and args.airspeed is None:
+            raise InputError(f"--{name.replace('_', '-')} needs --airspeed")
     if args.bank is not None and args.bank >= 90:
         raise InputError(f"--bank must be below 90 degrees, got {args.bank:g}")
     targets = None
@@ -81,7 +88,8 @@ def run(args) -> int:
         targets = read_targets(args.targets)
     try:
         report = validate_file(args.file, radius_m=args.radius, airspeed_mps=args.airspeed, bank_deg=args.bank,
-                               wind_mps=args.wind, firmware=args.firmware, min_alt_m=args.min_alt,
+                               wind_mps=args.wind, l1_period_s=args.l1_period, l1_damping=args.l1_damping,
+                               firmware=args.firmware, min_alt_m=args.min_alt,
                                max_alt_m=args.max_alt, max_items=args.max_items, targets=targets,
                                target_tolerance_m=args.target_tolerance, max_gradient=args.max_gradient)
     except InputError:
@@ -89,6 +97,9 @@ def run(args) -> int:
     except (ValueError, TypeError, OverflowError, KeyError, IndexError, RecursionError) as exc:
         # a check met input no rule foresaw: still one line, exit 2
         raise InputError(f"{args.file}: cannot be validated ({type(exc).__name__}: {exc})") from None
-    print(report.to_json() if args.json else report.to_table())
+    if args.json:
+        print(report.to_json())
+    else:
+        print(report.to_table(turns=args.turns))
     sys.stdout.flush()
     return report.exit_code

@@ -82,8 +82,7 @@ def _pair_call(q0, q1, rho, word: int) -> np.ndarray:
     a = np.broadcast_to(a, shape + (3,)).reshape(-1, 3)
     b = np.broadcast_to(b, shape + (3,)).reshape(-1, 3)
     cols = [np.ascontiguousarray(c) for c in (a[:, 0], a[:, 1], a[:, 2], b[:, 0], b[:, 1], b[:, 2])]
-    h0, h1 = cols[2], cols[5]
-    out = _k.pair_lengths(*cols, np.sin(h0), np.cos(h0), np.sin(h1), np.cos(h1), r, word)
+    out = _k.pair_lengths(*cols, r) if word < 0 else _k.pair_word_lengths(*cols, r, word)
     return out.reshape(shape)
 
 

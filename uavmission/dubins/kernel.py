@@ -82,6 +82,28 @@ _A7 = 0.05736862129713694
 _A8 = -0.04485161256341071
 _A9 = 0.022776222331137325
 
+# sin(r) = r + r z S(z), cos(r) = 1 - z/2 + z^2 C(z), z = r^2, |r| <= pi/4: S, C fitted
+# (Chebyshev least squares on their series, degree 5); max error 1.2e-16 on that range
+_S0 = -0.16666666666666663
+_S1 = 0.008333333333331302
+_S2 = -0.00019841269836963458
+_S3 = 2.7557316136926603e-06
+_S4 = -2.505113070788145e-08
+_S5 = 1.5917669564900322e-10
+_C0 = 0.04166666666666665
+_C1 = -0.001388888888888312
+_C2 = 2.480158729564882e-05
+_C3 = -2.7557316403909985e-07
+_C4 = 2.0876052017581907e-09
+_C5 = -1.137980702388897e-11
+# pi/2 = _P1 + _P2 + _P3, _P1 and _P2 with 33 significant bits (k * _P1 exact for |k| < 2^20)
+_P1 = 1.5707963267341256
+_P2 = 6.077100506303966e-11
+_P3 = 2.0222662487959506e-21
+_TWO_OVER_PI = 0.6366197723675814
+#: |x| beyond this: libm sin/cos (the three-part reduction is exact below)
+SINCOS_POLY_MAX = 1.0e5
+
 _OPTS = dict(cache=True, error_model="numpy")
 _INLINE = dict(cache=True, error_model="numpy")
 #: numba-IR inlining (slow to compile): only the hot loops' entry points
@@ -116,6 +138,32 @@ def _atan2(y, x):
     a = HALF_PI - a if ay > ax else a
     a = PI - a if x < 0.0 else a
     return -a if y < 0.0 else a
+
+
+@njit(**_INLINE)
+def _sincos_poly(x):
+    """(sin x, cos x) for |x| <= SINCOS_POLY_MAX, branch-free (vectorisable), error ~2e-16."""
+    k = np.rint(x * _TWO_OVER_PI)
+    r = ((x - k * _P1) - k * _P2) - k * _P3
+    z = r * r
+    sp = _S5
+    sp = sp * z + _S4
+    sp = sp * z + _S3
+    sp = sp * z + _S2
+    sp = sp * z + _S1
+    sp = sp * z + _S0
+    cp = _C5
+    cp = cp * z + _C4
+    cp = cp * z + _C3
+    cp = cp * z + _C2
+    cp = cp * z + _C1
+    cp = cp * z + _C0
+    sr = r + r * z * sp
+    cr = (1.0 - 0.5 * z) + z * z * cp
+    q = k - 4.0 * np.floor(k * 0.25)          # quadrant 0..3
+    sn = sr if q == 0.0 else (cr if q == 1.0 else (-sr if q == 2.0 else -cr))
+    cs = cr if q == 0.0 else (-sr if q == 1.0 else (-cr if q == 2.0 else sr))
+    return sn, cs
 
 
 @njit(**_INLINE)
@@ -178,7 +226,7 @@ def _rsl_v(dx, dy, s0, c0, s1, c1):
     return dx - s0 - s1, dy + c0 + c1
 
 
-@njit(**_INLINE)
+@njit(**_HOT)
 def _lsl_len(dx, dy, h0, h1, s0, c0, s1, c1):
     vx, vy = _lsl_v(dx, dy, s0, c0, s1, c1)
     delta = _mod2pi(h1 - h0)
@@ -186,7 +234,7 @@ def _lsl_len(dx, dy, h0, h1, s0, c0, s1, c1):
     return math.sqrt(vx * vx + vy * vy) + delta + (0.0 if inside else TWO_PI)
 
 
-@njit(**_INLINE)
+@njit(**_HOT)
 def _rsr_len(dx, dy, h0, h1, s0, c0, s1, c1):
     vx, vy = _rsr_v(dx, dy, s0, c0, s1, c1)
     delta = _mod2pi(h0 - h1)
@@ -195,7 +243,7 @@ def _rsr_len(dx, dy, h0, h1, s0, c0, s1, c1):
     return math.sqrt(vx * vx + vy * vy) + delta + (0.0 if inside else TWO_PI)
 
 
-@njit(**_INLINE)
+@njit(**_HOT)
 def _lsr_tpq(dx, dy, h0, h1, s0, c0, s1, c1):
     """(feasible, t, p, q) of LSR."""
     vx, vy = _lsr_v(dx, dy, s0, c0, s1, c1)
@@ -205,7 +253,7 @@ def _lsr_tpq(dx, dy, h0, h1, s0, c0, s1, c1):
     return d2 >= 4.0 - 4.0 * DIST_TOL, _mod2pi(psi - h0), ell, _mod2pi(psi - h1)
 
 
-@njit(**_INLINE)
+@njit(**_HOT)
 def _rsl_tpq(dx, dy, h0, h1, s0, c0, s1, c1):
     """(feasible, t, p, q) of RSL."""
     vx, vy = _rsl_v(dx, dy, s0, c0, s1, c1)
@@ -332,29 +380,49 @@ def _word_arcs(w, dx, dy, h0, h1, s0, c0, s1, c1):
 
 # --- kernels ----------------------------------------------------------------------------------
 
-@njit(**_OPTS)
-def pair_lengths(x0, y0, h0, x1, y1, h1, s0, c0, s1, c1, rho, word):
-    """Lengths (m) for 1-d arrays of pose pairs with their headings' sin/cos.
+#: pair kernels work in blocks of this many pairs (scratch stays in L1/L2 cache)
+_BLOCK = 512
 
-    ``word`` -1 = shortest, else that word. The CSC pass is a vectorised loop;
-    pairs closer than 4 rho get a second, scalar CCC pass.
+
+@njit(**_OPTS)
+def pair_lengths(x0, y0, h0, x1, y1, h1, rho):
+    """Shortest lengths (m) for 1-d arrays of pose pairs.
+
+    Per block: sin/cos, then a vectorised CSC pass over all pairs, then the CCC
+    words for the pairs closer than 4 rho.
     """
     n = x0.shape[0]
     out = np.empty(n)
     inv = 1.0 / rho
-    if word >= 0:
-        for i in range(n):
-            out[i] = _word_len(word, (x1[i] - x0[i]) * inv, (y1[i] - y0[i]) * inv, h0[i], h1[i],
-                               s0[i], c0[i], s1[i], c1[i]) * rho
-        return out
+    dx = np.empty(_BLOCK)
+    dy = np.empty(_BLOCK)
+    for b0 in range(0, n, _BLOCK):
+        m = min(_BLOCK, n - b0)
+        s0, c0 = _sincos(h0[b0:b0 + m])
+        s1, c1 = _sincos(h1[b0:b0 + m])
+        for i in range(m):
+            dx[i] = (x1[b0 + i] - x0[b0 + i]) * inv
+            dy[i] = (y1[b0 + i] - y0[b0 + i]) * inv
+        for i in range(m):
+            out[b0 + i] = _shortest_csc(dx[i], dy[i], h0[b0 + i], h1[b0 + i], s0[i], c0[i], s1[i], c1[i]) * rho
+        for i in range(m):
+            if dx[i] * dx[i] + dy[i] * dy[i] < 16.0:
+                out[b0 + i] = _shortest_all(dx[i], dy[i], h0[b0 + i], h1[b0 + i],
+                                            s0[i], c0[i], s1[i], c1[i]) * rho
+    return out
+
+
+@njit(**_OPTS)
+def pair_word_lengths(x0, y0, h0, x1, y1, h1, rho, word):
+    """Lengths (m) of word ``word`` (index into WORDS) for 1-d arrays of pose pairs."""
+    n = x0.shape[0]
+    out = np.empty(n)
+    inv = 1.0 / rho
+    s0, c0 = _sincos(h0)
+    s1, c1 = _sincos(h1)
     for i in range(n):
-        out[i] = _shortest_csc((x1[i] - x0[i]) * inv, (y1[i] - y0[i]) * inv, h0[i], h1[i],
-                               s0[i], c0[i], s1[i], c1[i]) * rho
-    for i in range(n):
-        dx = (x1[i] - x0[i]) * inv
-        dy = (y1[i] - y0[i]) * inv
-        if dx * dx + dy * dy < 16.0:
-            out[i] = _shortest_all(dx, dy, h0[i], h1[i], s0[i], c0[i], s1[i], c1[i]) * rho
+        out[i] = _word_len(word, (x1[i] - x0[i]) * inv, (y1[i] - y0[i]) * inv, h0[i], h1[i],
+                           s0[i], c0[i], s1[i], c1[i]) * rho
     return out
 
 
@@ -366,10 +434,8 @@ def pair_path(x0, y0, h0, x1, y1, h1, rho):
     """
     dx = (x1 - x0) / rho
     dy = (y1 - y0) / rho
-    s0 = math.sin(h0)
-    c0 = math.cos(h0)
-    s1 = math.sin(h1)
-    c1 = math.cos(h1)
+    s0, c0 = _sincos1(h0)
+    s1, c1 = _sincos1(h1)
     nw = 6 if dx * dx + dy * dy < 16.0 else 4
     best = INF
     bw = 0
@@ -404,12 +470,24 @@ def all_finite(a):
 
 @njit(**_OPTS)
 def _sincos(h):
-    s = np.empty_like(h)
-    c = np.empty_like(h)
-    for i in range(h.shape[0]):
-        s[i] = math.sin(h[i])
-        c[i] = math.cos(h[i])
+    """sin and cos of every heading (one implementation for every kernel)."""
+    n = h.shape[0]
+    s = np.empty(n)
+    c = np.empty(n)
+    for i in range(n):
+        s[i], c[i] = _sincos_poly(h[i])
+    for i in range(n):
+        if not abs(h[i]) <= SINCOS_POLY_MAX:
+            s[i] = math.sin(h[i])
+            c[i] = math.cos(h[i])
     return s, c
+
+
+@njit(**_OPTS)
+def _sincos1(h):
+    if abs(h) <= SINCOS_POLY_MAX:
+        return _sincos_poly(h)
+    return math.sin(h), math.cos(h)
 
 
 @njit(**_OPTS)

@@ -144,11 +144,32 @@ def _in_iv(h, lo, w):
     return r <= w + ANG_TOL or r >= TWO_PI - ANG_TOL
 
 
+@njit(cache=True, inline="always")
+def _in_cone(tx, ty, clo, slo, chi, shi, w):
+    """Is the unit direction t in the interval from (clo, slo) CCW to (chi, shi), width w?
+
+    Cross products with a tolerance of ANG_TOL (erring towards "inside"); the
+    same test as ``_in_iv`` without an atan2.
+    """
+    if w >= TWO_PI - ANG_TOL:
+        return True
+    a = clo * ty - slo * tx          # sin(t - lo)
+    b = tx * shi - ty * chi          # sin(hi - t)
+    if w <= math.pi:
+        if a < -ANG_TOL or b < -ANG_TOL:
+            return False
+        if w <= HALF_PI:             # exclude the antipode of a narrow interval
+            return tx * (clo + chi) + ty * (slo + shi) >= 0.0
+        return True
+    return not (a < -ANG_TOL and b < -ANG_TOL)
+
+
 @njit(cache=True)
-def _free_end(dx, dy, h0, lo1, w1):
+def _free_end(dx, dy, h0, clo, slo, chi, shi, w1):
     """Shortest unit-radius path from (0, 0, h0) to (dx, dy) whose final heading lies in
-    [lo1, lo1 + w1]: the free-terminal-heading candidates LS, RS, LR, RL (Bui et al.:
-    a shortest path to a point with free final heading is CS or CC)."""
+    the interval (clo, slo) -> (chi, shi) of width w1: the free-terminal-heading
+    candidates LS, RS, LR, RL (Bui et al.: a shortest path to a point with free final
+    heading is CS or CC). Returns (length, final heading)."""
     best = INF
     bterm = 0.0
     s0 = math.sin(h0)
@@ -163,39 +184,65 @@ def _free_end(dx, dy, h0, lo1, w1):
         vx = dx - cx
         vy = dy - cy
         D2 = vx * vx + vy * vy
+        if D2 < 1.0 - 1e-12:
+            # the point is inside this circle: no tangent, and no CC (needs D >= 1)
+            continue
         D = math.sqrt(D2)
-        av = math.atan2(vy, vx)
-        # C S: tangent from the first circle to the point
-        if D2 >= 1.0 - 1e-12:
-            s = math.sqrt(max(D2 - 1.0, 0.0))
-            g = math.atan2(s, 1.0)
+        ux = vx / D
+        uy = vy / D
+        # C S: tangent from the first circle to the point; e = radius direction at the
+        # tangent point (v's direction turned by -/+ g, cos g = 1/D, sin g = s/D)
+        s = math.sqrt(max(D2 - 1.0, 0.0))
+        cg = 1.0 / D
+        sg = s / D
+        if side == 0:
+            ex = ux * cg + uy * sg
+            ey = uy * cg - ux * sg
+            tx = -ey
+            ty = ex
+        else:
+            ex = ux * cg - uy * sg
+            ey = uy * cg + ux * sg
+            tx = ey
+            ty = -ex
+        if _in_cone(tx, ty, clo, slo, chi, shi, w1):
+            aT = math.atan2(ey, ex)
             if side == 0:
-                aT = av - g
                 arc = _mod(aT - (h0 - HALF_PI))
                 term = aT + HALF_PI
             else:
-                aT = av + g
                 arc = _mod((h0 + HALF_PI) - aT)
                 term = aT - HALF_PI
-            if _in_iv(term, lo1, w1):
-                ell = arc + s
-                if ell < best:
-                    best = ell
-                    bterm = term
+            ell = arc + s
+            if ell < best:
+                best = ell
+                bterm = term
         # C C: second circle (opposite turn) tangent to the first, through the point
-        if D >= 1.0 - 1e-12 and D <= 3.0 + 1e-12 and D > 1e-12:
+        if D <= 3.0 + 1e-12:
             a = (3.0 + D2) / (2.0 * D)
-            h2 = 4.0 - a * a
-            hh = math.sqrt(max(h2, 0.0))
-            ux = vx / D
-            uy = vy / D
-            for sg in range(2):
-                sgn = 1.0 if sg == 0 else -1.0
+            hh = math.sqrt(max(4.0 - a * a, 0.0))
+            for sgi in range(2):
+                sgn = 1.0 if sgi == 0 else -1.0
                 c2x = cx + a * ux - sgn * hh * uy
                 c2y = cy + a * uy + sgn * hh * ux
+                qx = dx - c2x
+                qy = dy - c2y
+                qn = math.sqrt(qx * qx + qy * qy)
+                if qn <= 0.0:
+                    continue
+                qx /= qn
+                qy /= qn
+                if side == 0:
+                    tx = qy
+                    ty = -qx
+                else:
+                    tx = -qy
+                    ty = qx
+                if not _in_cone(tx, ty, clo, slo, chi, shi, w1):
+                    continue
                 a12 = math.atan2(c2y - cy, c2x - cx)
                 a21 = a12 + math.pi
-                ap = math.atan2(dy - c2y, dx - c2x)
+                ap = math.atan2(qy, qx)
                 if side == 0:
                     arc1 = _mod(a12 - (h0 - HALF_PI))
                     arc2 = _mod(a21 - ap)
@@ -204,11 +251,10 @@ def _free_end(dx, dy, h0, lo1, w1):
                     arc1 = _mod((h0 + HALF_PI) - a12)
                     arc2 = _mod(ap - a21)
                     term = ap + HALF_PI
-                if _in_iv(term, lo1, w1):
-                    ell = arc1 + arc2
-                    if ell < best:
-                        best = ell
-                        bterm = term
+                ell = arc1 + arc2
+                if ell < best:
+                    best = ell
+                    bterm = term
     return best, bterm
 
 
@@ -228,14 +274,22 @@ def interval_solve(x0, y0, lo0, w0, x1, y1, lo1, w1, rho):
     best = INF
     b0 = lo0
     b1 = lo1
+    cl0 = math.cos(lo0)
+    sl0 = math.sin(lo0)
+    ch0 = math.cos(lo0 + w0)
+    sh0 = math.sin(lo0 + w0)
+    cl1 = math.cos(lo1)
+    sl1 = math.sin(lo1)
+    ch1 = math.cos(lo1 + w1)
+    sh1 = math.sin(lo1 + w1)
     # both at interval ends
     for i in range(2):
         a = lo0 + (w0 if i == 1 else 0.0)
-        sa = math.sin(a)
-        ca = math.cos(a)
+        sa = sh0 if i == 1 else sl0
+        ca = ch0 if i == 1 else cl0
         for j in range(2):
             b = lo1 + (w1 if j == 1 else 0.0)
-            v = _dubins(dx, dy, a, b, sa, ca, math.sin(b), math.cos(b))
+            v = _dubins(dx, dy, a, b, sa, ca, sh1 if j == 1 else sl1, ch1 if j == 1 else cl1)
             if v < best:
                 best = v
                 b0 = a
@@ -248,7 +302,7 @@ def interval_solve(x0, y0, lo0, w0, x1, y1, lo1, w1, rho):
     if w1 > 0.0:
         for i in range(2):
             a = lo0 + (w0 if i == 1 else 0.0)
-            v, tm = _free_end(dx, dy, a, lo1, w1)
+            v, tm = _free_end(dx, dy, a, cl1, sl1, ch1, sh1, w1)
             if v < best:
                 best = v
                 b0 = a
@@ -259,7 +313,7 @@ def interval_solve(x0, y0, lo0, w0, x1, y1, lo1, w1, rho):
     if w0 > 0.0:
         for j in range(2):
             b = lo1 + (w1 if j == 1 else 0.0)
-            v, tm = _free_end(-dx, -dy, b + math.pi, lo0 + math.pi, w0)
+            v, tm = _free_end(-dx, -dy, b + math.pi, -cl0, -sl0, -ch0, -sh0, w0)
             if v < best:
                 best = v
                 b0 = tm - math.pi

@@ -52,8 +52,7 @@ CAND_CAP = 12
 #: new table entries are computed at once only if a path through them could come within
 #: this fraction of (target - bound) of the last bound; the rest keep their parents' value
 #: (a valid lower bound) until the bound's path needs them
-import os
-LAZY = float(os.environ.get("LAZY", "0.25"))
+LAZY = 0.25
 
 
 def _check_angle(name: str, v) -> float:
@@ -384,7 +383,15 @@ def plan_optimal(points, rho, gap=1e-3, time_budget_s=10.0, lower_bound=True, in
     pts = np.asarray(points, dtype=float)
     if pts.ndim != 2 or pts.shape[1] != 2 or len(pts) < 1:
         raise PlanningError(f"points must have shape (n, 2) with n >= 1, got {pts.shape}")
-    rho = float(rho)
+    if not np.all(np.isfinite(pts)):
+        bad = int(np.flatnonzero(~np.all(np.isfinite(pts), axis=1))[0])
+        raise PlanningError(f"point {bad} is not finite: {pts[bad].tolist()}")
+    try:
+        rho = float(rho)
+    except (TypeError, ValueError):
+        raise PlanningError(f"turn radius must be a number, got {rho!r}") from None
+    if not (math.isfinite(rho) and rho > 0):
+        raise PlanningError(f"turn radius must be a finite number > 0, got {rho}")
     try:
         gap = float(gap)
         time_budget_s = float(time_budget_s)
@@ -544,7 +551,7 @@ def _certify(prob: _Problem, th, ub, gap, k, deadline, progress):
                      f"gap {100 * g_now:.3f}%, {part.size} intervals")
         # stop when the next round (about as long as the last one; round 1, which fills
         # every table, is no guide) would overrun the budget
-        if now >= deadline or (it > 1 and now + (now - t_round) >= deadline):
+        if now >= deadline or (it > 1 and now + 1.5 * (now - t_round) >= deadline):
             break
         t_round = now
         # prune and split

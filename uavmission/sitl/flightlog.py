@@ -70,6 +70,7 @@ class FlightLog:
     item_reached: tuple[tuple[float, int, float], ...] = ()
     autopilot: int | None = None
     mission: tuple[MissionItem, ...] = ()
+    mission_note: str = ""          # set when the mission is pieced together from an incomplete transfer
     home: tuple[float, float, float] | None = None
     statustext: tuple[tuple[float, str], ...] = field(default=())
     modes: tuple[tuple[float, int, int], ...] = ()  # (t_s, base_mode, custom_mode) on change
@@ -266,16 +267,29 @@ def read_flight_log(path: str | Path, sysid: int | None = None) -> FlightLog:
         return float(np.interp(w, wall_s, t_s)) if len(wall_s) > 1 else float(t_s[0])
 
     mission: tuple[MissionItem, ...] = ()
+    mission_note = ""
     for count, items, _src in reversed(transfers):
         if count > 0 and len(items) == count and set(items) == set(range(count)):
             mission = tuple(items[i] for i in range(count))
             break
+    else:
+        # no complete transfer (a log that started late, lost frames): the items seen, by seq
+        seen: dict[int, MissionItem] = {}
+        count = 0
+        for c, items, _src in transfers:
+            count = max(count, c)
+            seen.update(items)
+        if seen:
+            mission = tuple(seen[k] for k in sorted(seen) if k < max(count, 1))
+            mission_note = (f"no complete mission transfer in the log: {len(mission)} of {count} items seen "
+                            f"(seq {', '.join(str(it.seq) for it in mission[:12])}"
+                            f"{', ...' if len(mission) > 12 else ''})")
     return FlightLog(
         source=str(p), sysid=int(sysid), t_s=t_s, wall_s=wall_s,
         lat_deg=arr[:, 2] / 1e7, lon_deg=arr[:, 3] / 1e7, rel_alt_m=arr[:, 4] / 1000.0,
         vn_mps=arr[:, 5] / 100.0, ve_mps=arr[:, 6] / 100.0,
         mission_current=tuple((vt(w), s, w) for w, s in events_cur),
         item_reached=tuple((vt(w), s, w) for w, s in events_reached),
-        mission=mission, home=home, autopilot=autopilot,
+        mission=mission, mission_note=mission_note, home=home, autopilot=autopilot,
         statustext=tuple((vt(w), s) for w, s in texts),
         modes=tuple((vt(w), b, c) for w, b, c in modes))

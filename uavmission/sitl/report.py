@@ -31,10 +31,11 @@ def format_score(sc: FlightScore, title: str | None = None, max_waypoints: int =
             lines.append(f"  {a + '->' + b:<12} {leg.flown_m:9.1f} {leg.planned_m:10.1f} {leg.time_s:8.1f}")
     lines.append("")
     lines.append(f"  miss mean / max: {sc.miss_mean_m:.1f} / {sc.miss_max_m:.1f} m")
-    lines.append(f"  flown / planned ({first}->{last}): {sc.flown_m:.0f} / {sc.planned_m:.0f} m"
-                 f" = {sc.length_ratio:.3f}")
-    lines.append(f"  deviation from the plan: max {sc.deviation_max_m:.1f} m, mean {sc.deviation_mean_m:.1f} m")
-    lines.append(f"  time {first}->{last}: {sc.duration_s:.1f} s")
+    if len(sc.targets) > 1:
+        lines.append(f"  flown / planned ({first}->{last}): {sc.flown_m:.0f} / {sc.planned_m:.0f} m"
+                     f" = {_f(sc.length_ratio, 3)}")
+        lines.append(f"  deviation from the plan: max {sc.deviation_max_m:.1f} m, mean {sc.deviation_mean_m:.1f} m")
+        lines.append(f"  time {first}->{last}: {sc.duration_s:.1f} s")
     if sc.waypoints:
         lines.append("")
         lines.append("  waypoint switches (+ m before the waypoint, - beyond it along the incoming leg; "

@@ -150,11 +150,12 @@ class RunResult:
     notes: list = field(default_factory=list)
     tlog: str | None = None
     track: tuple | None = None            # (lat_deg, lon_deg) arrays of the flight
+    flight_error: str | None = None       # why a --fly flight failed (what was flown is still scored)
 
     @property
     def ok(self) -> bool:
         up = self.prepared.variant(self.uploaded) if self.uploaded else None
-        if up is None or (up.report is not None and not up.report.ok):
+        if up is None or (up.report is not None and not up.report.ok) or self.flight_error:
             return False
         return all(c.ok is not False for c in self.checks)
 
@@ -168,7 +169,8 @@ class RunResult:
         pr = self.prepared
         return {"scenario": pr.name, "source": pr.source, "firmware": pr.firmware, "targets": len(pr.targets),
                 "turn_radius_m": pr.rho_m, "uploaded": self.uploaded, "flown": self.flown,
-                "end_reason": self.end_reason, "ok": self.ok, "vehicle": self.vehicle, "tlog": self.tlog,
+                "end_reason": self.end_reason, "flight_error": self.flight_error, "ok": self.ok,
+                "vehicle": self.vehicle, "tlog": self.tlog,
                 "checks": [{"name": c.name, "limit": c.limit, "value": c.value, "unit": c.unit, "ok": c.ok}
                            for c in self.checks],
                 "variants": [variant(v) for v in pr.variants], "notes": pr.notes + self.notes}
@@ -210,7 +212,8 @@ def run(path: str | Path, connect: str, *, fly: bool = False, tlog: str | None =
     chosen = pr.variant(variant or pr.variants[0].name)
     res = RunResult(prepared=pr)
     if chosen.report is not None and not chosen.report.ok:
-        res.notes.append(f"not uploaded: the {chosen.name} mission has {len(chosen.report.errors)} validation "
+        label = "mission" if chosen.name == "mission" else f"{chosen.name} mission"
+        res.notes.append(f"not uploaded: the {label} has {len(chosen.report.errors)} validation "
                          f"error(s): " + "; ".join(f"item {f.seq}: {f.code}" for f in chosen.report.errors[:5]))
         return res
     writer = None
@@ -249,9 +252,15 @@ def run(path: str | Path, connect: str, *, fly: bool = False, tlog: str | None =
                 fl.start(chosen.mission)
                 res.end_reason = fl.follow(chosen.mission, chosen.target_seqs[-1], on_item=live)
                 live.finish()
-            finally:
-                chosen = _score_flight(res, fl, chosen, tlog)
-            other = next((v for v in pr.variants if v is not chosen), None) if also_fly_other else None
+            except LinkError as exc:  # the report still shows what was flown; the run fails
+                res.flight_error = str(exc)
+            chosen = _score_flight(res, fl, chosen, tlog)
+            other = next((v for v in pr.variants if v is not chosen), None) \
+                if also_fly_other and res.flight_error is None else None
+            if other is not None and not fl.armed:
+                res.notes.append(f"the {other.name} mission was not flown: the vehicle is down and disarmed "
+                                 f"after the {chosen.name} flight (fly it on its own with --variant {other.name})")
+                other = None
             if other is not None:
                 # the comparison flight: the other mission, flown from the air after the first one
                 say(f"uploading the {other.name} mission ({len(other.mission.items)} items) for the comparison")
@@ -267,8 +276,9 @@ def run(path: str | Path, connect: str, *, fly: bool = False, tlog: str | None =
                     res.notes.append(f"{other.name} flown after {chosen.name}: "
                                      + fl2.follow(other.mission, other.target_seqs[-1], on_item=live2))
                     live2.finish()
-                finally:
-                    other = _score_flight(res, fl2, other, tlog, primary=False)
+                except LinkError as exc:
+                    res.flight_error = f"{other.name} flight: {exc}"
+                other = _score_flight(res, fl2, other, tlog, primary=False)
     ex = pr.expect
     if ex.max_upload_s is not None:
         res.checks.append(Check("upload + verify time", ex.max_upload_s, chosen.upload["duration_s"], "s"))
@@ -345,22 +355,33 @@ def _score_flight(res: RunResult, fl, variant: Variant, tlog, primary: bool = Tr
     return variant
 
 
-def _check_start_distance(fl, pr: Prepared, chosen: Variant) -> None:
-    """Refuse to fly a mission whose first target is far from where the vehicle is."""
-    got = fl._pump(5.0, lambda m: m.get_type() == "GLOBAL_POSITION_INT" and m.get_srcSystem() == fl.ts
-                   and (m.lat or m.lon))
-    if got is None:
-        fl.request_streams()
-        got = fl._pump(5.0, lambda m: m.get_type() == "GLOBAL_POSITION_INT" and m.get_srcSystem() == fl.ts
-                       and (m.lat or m.lon))
-    if got is None:
-        raise LinkError("the vehicle sends no GLOBAL_POSITION_INT (no position yet?); cannot fly and score")
-    lat, lon = got.lat / 1e7, got.lon / 1e7
+def _check_start_distance(fl, pr: Prepared, chosen: Variant, wait_s: float = 60.0) -> None:
+    """Refuse to fly a mission whose first target is far from where the vehicle is.
+
+    Right after boot an autopilot reports positions near 0, 0 until its GPS and
+    EKF have a fix, so positions are watched for up to ``wait_s`` for one near
+    the mission before giving up."""
     t = pr.targets
-    d = _distance_m(lat, lon, float(t.lat_deg[0]), float(t.lon_deg[0]))
-    if d > MAX_START_DISTANCE_M:
-        raise LinkError(f"the vehicle is at {lat:.6f}, {lon:.6f}, {d / 1000:.0f} km from the first target; "
-                        f"start the simulator at the scenario's home (see sitl_scenarios/README.md)")
+    lat0, lon0 = float(t.lat_deg[0]), float(t.lon_deg[0])
+    deadline = time.monotonic() + wait_s
+    last = None
+    asked = False
+    while time.monotonic() < deadline:
+        got = fl._pump(min(5.0, max(deadline - time.monotonic(), 0.0)),
+                       lambda m: m.get_type() == "GLOBAL_POSITION_INT" and m.get_srcSystem() == fl.ts)
+        if got is None:
+            if not asked:
+                fl.request_streams()
+                asked = True
+            continue
+        last = (got.lat / 1e7, got.lon / 1e7)
+        if (got.lat or got.lon) and _distance_m(last[0], last[1], lat0, lon0) <= MAX_START_DISTANCE_M:
+            return
+    if last is None:
+        raise LinkError("the vehicle sends no GLOBAL_POSITION_INT (no position yet?); cannot fly and score")
+    d = _distance_m(last[0], last[1], lat0, lon0)
+    raise LinkError(f"the vehicle is at {last[0]:.6f}, {last[1]:.6f}, {d / 1000:.0f} km from the first target "
+                    f"(after {wait_s:g} s); start the simulator at the scenario's home (see sitl_scenarios/README.md)")
 
 
 # ----------------------------------------------------------------------------- the command
@@ -372,11 +393,15 @@ def format_run(res: RunResult) -> str:
         lines.append(f"  vehicle: system {res.vehicle['system']}, {res.vehicle.get('autopilot_name')}")
     lines.append("")
     lines.append(format_comparison(pr.variants))
+    if res.flight_error:
+        lines.append("")
+        lines.append(f"  flight FAILED: {res.flight_error}" + (f" (recording: {res.tlog})" if res.tlog else ""))
     if res.flown:
         from .report import format_score
         v = pr.variant(res.flown)
         lines.append("")
-        lines.append(format_score(v.score, title=f"flown: {v.name} mission ({res.end_reason})"))
+        what = res.end_reason or "flight not completed: the part flown"
+        lines.append(format_score(v.score, title=f"flown: {v.name} mission ({what})"))
     if res.checks:
         lines.append("")
         lines.append("  expectations:")
@@ -400,7 +425,12 @@ def run_cli(args) -> int:
     def say(text):
         if not args.json:
             print(f"  .. {text}", file=sys.stderr)
-    res = run(args.scenario, args.connect, fly=args.fly, tlog=args.tlog, timeout_s=args.timeout,
+    prepared = None
+    if args.radius is not None or args.airspeed is not None:
+        if Path(args.scenario).suffix.lower() not in MISSION_SUFFIXES:
+            raise InputError("--radius / --airspeed apply to a mission file; a scenario has its own [vehicle]")
+        prepared = prepare(args.scenario, radius_m=args.radius, airspeed_mps=args.airspeed)
+    res = run(args.scenario, args.connect, fly=args.fly, tlog=args.tlog, timeout_s=args.timeout, prepared=prepared,
               naive=not args.no_naive, variant=getattr(args, "variant", None), progress=say,
               also_fly_other=getattr(args, "fly_naive", False))
     if args.plot and res.flown:

@@ -74,22 +74,10 @@ def to_xy(frame, lat, lon) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------- geometry
-def point_segment_distances(points: np.ndarray, a: np.ndarray, b: np.ndarray):
-    """Distances (k, m) from each point (k, 2) to each segment a[j]-b[j] (m, 2), and the
-    segment parameter u in [0, 1] of the closest point."""
-    p = np.asarray(points, dtype=float)[:, None, :]
-    d = (b - a)[None, :, :]
-    dd = np.maximum((d * d).sum(-1), 1e-18)
-    u = np.clip(((p - a[None]) * d).sum(-1) / dd, 0.0, 1.0)
-    q = a[None] + u[..., None] * d
-    return np.hypot(q[..., 0] - p[..., 0], q[..., 1] - p[..., 1]), u
-
-
 @numba.njit(cache=True)
-def _dist_matrix(px, py, poly):  # pragma: no cover - compiled
-    """(k, m) point-to-segment distances, point (px, py) to poly[j]..poly[j+1]."""
+def _dist_matrix(px, py, poly, out):  # pragma: no cover - compiled
+    """Fill ``out`` (k, m) with point-to-segment distances, point (px, py) to poly[j]..poly[j+1]."""
     k, m = len(px), len(poly) - 1
-    out = np.empty((k, m))
     for i in range(k):
         for j in range(m):
             ax, ay = poly[j, 0], poly[j, 1]
@@ -162,16 +150,20 @@ def match_in_order(points: np.ndarray, poly: np.ndarray) -> Match:
         poly = np.vstack([poly, poly])
     a, b = poly[:-1], poly[1:]
     n = len(pts)
-    cost = _dist_matrix(np.ascontiguousarray(pts[:, 0]), np.ascontiguousarray(pts[:, 1]),
-                        np.ascontiguousarray(poly))
+    # the DP table is n x m; a long log scored against hundreds of waypoints keeps it in float32
+    # (the chosen segments' distances are recomputed in float64 below)
+    cost = np.empty((n, len(a)), dtype=np.float64 if n * len(a) <= 4_000_000 else np.float32)
+    _dist_matrix(np.ascontiguousarray(pts[:, 0]), np.ascontiguousarray(pts[:, 1]), np.ascontiguousarray(poly),
+                 cost)
     for i in range(1, n):
         cost[i] += np.minimum.accumulate(cost[i - 1])
     seg = np.empty(n, dtype=int)
     seg[-1] = int(np.argmin(cost[-1]))
     for i in range(n - 2, -1, -1):
         seg[i] = int(np.argmin(cost[i, :seg[i + 1] + 1]))
-    _, u = point_segment_distances(pts, a[seg], b[seg])
-    u = u[np.arange(n), np.arange(n)]
+    d_ab = b[seg] - a[seg]
+    dd = np.maximum((d_ab * d_ab).sum(axis=1), 1e-18)
+    u = np.clip(((pts - a[seg]) * d_ab).sum(axis=1) / dd, 0.0, 1.0)
     seglen = np.hypot(*(b - a).T)
     s0 = np.concatenate([[0.0], np.cumsum(seglen)])
     point = a[seg] + u[:, None] * (b[seg] - a[seg])
@@ -408,10 +400,16 @@ def score_log(log: FlightLog, targets_lat=None, targets_lon=None, names=(), plan
     frame = local_frame(*centre_of(targets_lat, targets_lon))
     sc = score_track(log.t_s, log.lat_deg, log.lon_deg, targets_lat, targets_lon, names=names,
                      rel_alt_m=log.rel_alt_m, plan=plan, source=log.source, frame=frame)
-    if not log.mission:
-        return sc
     from dataclasses import replace
-    return replace(sc, waypoints=waypoint_switches(log, frame), loiters=loiter_fits(log))
+    notes = list(sc.notes)
+    seg = np.hypot(*np.diff(to_xy(frame, log.lat_deg, log.lon_deg), axis=0).T)
+    if seg.sum() < 10.0:
+        notes.append(f"the vehicle hardly moved (track {seg.sum():.1f} m long): nothing was flown")
+    if log.mission_note:
+        notes.append(log.mission_note)
+    if not log.mission:
+        return replace(sc, notes=tuple(notes))
+    return replace(sc, waypoints=waypoint_switches(log, frame), loiters=loiter_fits(log), notes=tuple(notes))
 
 
 # --------------------------------------------------------------------------- events

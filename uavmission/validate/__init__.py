@@ -40,7 +40,8 @@ DEFAULT_AIRSPEED_MPS = 15.0
 
 
 def turn_radius(firmware: str, *, radius_m: float | None = None, airspeed_mps: float | None = None,
-                bank_deg: float | None = None, wind_mps: float = 0.0) -> float | None:
+                bank_deg: float | None = None, wind_mps: float = 0.0, l1_period_s: float | None = None,
+                l1_damping: float | None = None) -> float | None:
     """The turn radius to check against: explicit, or the tightest turn the vehicle can fly
     (bank radius, and the L1 limit for ArduPilot) from :mod:`uavmission.vehicle` -- without
     the planning margin, since validation asks what can be flown, not what to plan for."""
@@ -48,12 +49,14 @@ def turn_radius(firmware: str, *, radius_m: float | None = None, airspeed_mps: f
         return None
     from ..vehicle import VehicleModel
     model = VehicleModel.from_options(firmware, radius_m=radius_m, airspeed_mps=airspeed_mps,
-                                      bank_deg=bank_deg, wind_mps=wind_mps)
+                                      bank_deg=bank_deg, wind_mps=wind_mps, l1_period_s=l1_period_s,
+                                      l1_damping=l1_damping)
     return model.min_turn_radius_m
 
 
 def validate_mission(mission: Mission, *, radius_m: float | None = None, airspeed_mps: float | None = None,
-                     bank_deg: float | None = None, wind_mps: float = 0.0, firmware: str | None = None,
+                     bank_deg: float | None = None, wind_mps: float = 0.0, l1_period_s: float | None = None,
+                     l1_damping: float | None = None, firmware: str | None = None,
                      min_alt_m: float | None = None, max_alt_m: float | None = None,
                      max_items: int | None = None, targets: Targets | None = None,
                      target_tolerance_m: float = DEFAULT_TOLERANCE_M, max_gradient: float | None = None,
@@ -61,8 +64,8 @@ def validate_mission(mission: Mission, *, radius_m: float | None = None, airspee
                      findings: list[Finding] | None = None, notes: list[str] | None = None) -> Report:
     """Run every check on ``mission`` and return the report.
 
-    ``radius_m`` (or ``airspeed_mps`` [+ ``bank_deg``]) sets the turn radius rho for the
-    turn checks (skipped without either); ``firmware`` overrides the mission's own;
+    ``radius_m`` (or ``airspeed_mps`` [+ ``bank_deg``, ``wind_mps``, ``l1_period_s``,
+    ``l1_damping``]) sets the turn radius rho for the turn checks (skipped without either); ``firmware`` overrides the mission's own;
     ``max_gradient`` (rise over run) defaults to 5 m/s over the airspeed (given, the
     mission's cruise speed, or 15 m/s). ``findings``/``notes``: from reading the file.
     """
@@ -76,7 +79,8 @@ def validate_mission(mission: Mission, *, radius_m: float | None = None, airspee
         raise InputError(f"--max-items must be at least 1, got {max_items}")
     if not (target_tolerance_m > 0 and math.isfinite(target_tolerance_m)):
         raise InputError(f"target tolerance must be a positive number, got {target_tolerance_m}")
-    rho = turn_radius(fw, radius_m=radius_m, airspeed_mps=airspeed_mps, bank_deg=bank_deg, wind_mps=wind_mps)
+    rho = turn_radius(fw, radius_m=radius_m, airspeed_mps=airspeed_mps, bank_deg=bank_deg, wind_mps=wind_mps,
+                      l1_period_s=l1_period_s, l1_damping=l1_damping)
     if max_gradient is None:
         v = airspeed_mps or mission.cruise_speed_mps or DEFAULT_AIRSPEED_MPS
         max_gradient = DEFAULT_CLIMB_RATE_MPS / v if v > 0 else None

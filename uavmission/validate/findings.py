@@ -124,8 +124,16 @@ class Report:
     def to_json(self) -> str:
         return json.dumps(self.to_dict(), indent=2, allow_nan=False)
 
-    def to_table(self) -> str:
-        """A readable report: header, one row per finding (errors first), summary."""
+    def turns_table(self) -> str:
+        """One row per checked turn: item, angle, legs, the radius it implies, the reading."""
+        lines = [f"  {'item':>5} {'turn':>6} {'leg in':>8} {'leg out':>8} {'flyable up to':>14}  reading  ok"]
+        for t in self.turns:
+            lines.append(f"  {t.seq:>5} {t.angle_deg:>5.1f}° {t.leg_in_m:>7.1f}m {t.leg_out_m:>7.1f}m "
+                         f"{_fmt_m(t.implied_radius_m):>14}  {t.reading:<7}  {'yes' if t.ok else 'NO'}")
+        return "\n".join(lines)
+
+    def to_table(self, turns: bool = False) -> str:
+        """A readable report: header, one row per finding (errors first), [every turn], summary."""
         lines = [f"{self.source}: {self.item_count} items, firmware {self.firmware}"
                  + (f", turn radius {self.radius_m:.1f} m" if self.radius_m else "")]
         lines.extend(f"  {n}" for n in self.notes)
@@ -140,6 +148,8 @@ class Report:
             tight = min(self.turns, key=lambda t: t.implied_radius_m)
             lines.append(f"  tightest turn: item {tight.seq}, {tight.angle_deg:.0f} deg, flyable up to radius "
                          f"{_fmt_m(tight.implied_radius_m)} ({tight.reading})")
+        if turns and self.turns:
+            lines.append(self.turns_table())
         verdict = "OK" if self.ok else "FAILED"
         lines.append(f"{verdict}: {len(self.errors)} error(s), {len(self.warnings)} warning(s), "
                      f"{len(self.findings) - len(self.errors) - len(self.warnings)} note(s)")

@@ -11,8 +11,9 @@ Sources (looked up in the autopilots' own code):
   except param4 of NAV_WAYPOINT / NAV_LAND / NAV_TAKEOFF / NAV_VTOL_TAKEOFF and
   param3-4 of NAV_VTOL_LAND, and refuses inf everywhere
   (MAV_MISSION_INVALID_PARAMn).
-* ArduPilot frames: global, relative, terrain (and their _INT forms), MISSION
-  for non-position items; others are MAV_MISSION_UNSUPPORTED_FRAME.
+* ArduPilot frames for items with a position: global, relative, terrain (and
+  their _INT forms) or MISSION; others are MAV_MISSION_UNSUPPORTED_FRAME
+  (AP_Mission::mavlink_int_to_mission_cmd).
 * PX4's FeasibilityChecker (navigator/MissionFeasibility): a fixed list of
   supported commands ("Mission rejected: item N: unsupported command"),
   take-off must be the first item with a position, at most one DO_LAND_START
@@ -104,7 +105,9 @@ def check_firmware(mission: Mission, firmware: str, *, max_items: int | None = N
     has_home_item = mission.meta.get("home_item", mission.firmware == "ardupilot") and bool(mission.items)
 
     # item budget
+    source = "--max-items"
     if max_items is None:
+        source = f"the {firmware} default"
         try:
             from ..vehicle import profile
             max_items = profile(firmware).max_items
@@ -112,8 +115,7 @@ def check_firmware(mission: Mission, firmware: str, *, max_items: int | None = N
             max_items = None
     count = len(mission.items) + (1 if firmware == "ardupilot" and not has_home_item else 0)
     if max_items is not None and count > max_items:
-        f.append(error(None, "too-many-items", f"{count} items; the budget is {max_items}"
-                                               f"{' (--max-items)' if max_items else ''}"))
+        f.append(error(None, "too-many-items", f"{count} items; the budget is {max_items} ({source})"))
 
     if firmware == "ardupilot" and has_home_item:
         h = mission.items[0]
@@ -135,7 +137,7 @@ def check_firmware(mission: Mission, firmware: str, *, max_items: int | None = N
                 if math.isinf(p) or (math.isnan(p) and k not in nan_ok):
                     f.append(error(it.seq, "nan-param", f"{name} param{k} is {p}; ArduPilot refuses the upload "
                                                         f"(MAV_MISSION_INVALID_PARAM{k})"))
-            if it.frame not in ARDUPILOT_FRAMES:
+            if it.command in HAS_LOCATION and it.frame not in ARDUPILOT_FRAMES:
                 f.append(error(it.seq, "unsupported-frame",
                                f"frame {it.frame} is refused by ArduPilot (MAV_MISSION_UNSUPPORTED_FRAME)"))
         elif firmware == "px4":

@@ -169,10 +169,11 @@ def _chain_geometry(items: list[MissionItem], pts: np.ndarray) -> _Chain:
 def _arc_radii(c: _Chain) -> np.ndarray:
     """Arc-reading radius for each point (nan where the point is not read as on an arc).
 
-    Runs of consecutive points turning the same way by at most 36 deg are covered
-    by windows grown point by point while every point of the window stays within
-    0.25 m of the circle through the window's first, middle and last
-    point. A window's interior points are on the arc; an end point is too when the
+    Runs of consecutive points turning the same way by 0.1-36 deg are covered by
+    windows of run points grown point by point while every point of the window
+    stays within 0.25 m of the circle through the window's first, middle and last
+    point (the points just before and after the run join when they lie on that
+    circle too). A window's interior points are on the arc; an end point is too when the
     leg beyond it is tangent to the circle there (within 1 deg: a Dubins straight
     leaving the arc), so it consumes no straight leg either.
     """
@@ -207,16 +208,29 @@ def _arc_radii(c: _Chain) -> np.ndarray:
         e = i
         while e + 1 < k and like[e + 1] and sign[e + 1] == sign[i]:
             e += 1
-        lo = i
-        while lo + 2 <= e + 1:
-            hi = lo + 2
-            got = fit(lo, hi)
+        def grow(lo):
+            """The window of run points starting at lo, grown as far as the circle fits:
+            (hi, (R, centre)) or None. Only the run's own (arc-like) points define a circle."""
+            if lo + 2 > e:
+                return None
+            hi, got = lo + 2, fit(lo, lo + 2)
             if got is None:
+                return None
+            while hi + 1 <= e and (nxt := fit(lo, hi + 1)) is not None:
+                hi, got = hi + 1, nxt
+            return hi, got
+
+        lo = i
+        while lo + 2 <= e:
+            w = grow(lo)
+            if w is None:
                 lo += 1
                 continue
-            while hi + 1 <= e + 1 and (nxt := fit(lo, hi + 1)) is not None:
-                hi, got = hi + 1, nxt
-            if lo == i and lo - 1 >= 0 and not c.free[lo] and (down := fit(lo - 1, hi)) is not None:
+            hi, got = w
+            # the points just outside the run join the arc if they lie on its circle
+            if hi == e and e + 1 < k and (up := fit(lo, e + 1)) is not None:
+                hi, got = e + 1, up
+            if lo == i and lo - 1 >= 0 and (down := fit(lo - 1, hi)) is not None:
                 lo, got = lo - 1, down
             R, centre = got
             r_arc[lo + 1:hi] = R
@@ -224,9 +238,13 @@ def _arc_radii(c: _Chain) -> np.ndarray:
                 if 0 <= other < k and not c.free[end_idx] and np.isnan(r_arc[end_idx]) \
                         and tangent_ok(end_idx, centre, sign[i], other):
                     r_arc[end_idx] = R
-            lo = hi + 1 if hi < e + 1 else hi
-            if hi >= e:
+            if hi >= e - 1:
                 break
+            # the next arc starts at this window's last point (two arcs joined with no
+            # straight, or a straight so short that its end still fits this circle) or
+            # at the next point; take the start whose window reaches further
+            shared, after = grow(hi), grow(hi + 1)
+            lo = hi if shared is not None and (after is None or shared[0] >= after[0]) else hi + 1
         i = e + 1
     return r_arc
 

@@ -4,9 +4,11 @@ Fence items are MAVLink's (MAV_MISSION_TYPE_FENCE): polygon vertices
 (``NAV_FENCE_POLYGON_VERTEX_INCLUSION/EXCLUSION``, param1 = the polygon's vertex
 count, consecutive vertices form one polygon) and circles
 (``NAV_FENCE_CIRCLE_INCLUSION/EXCLUSION``, param1 = radius m). Each inclusion
-zone says "the vehicle must stay within this area" (MAVLink), so a point must
-lie inside every inclusion zone -- zones sharing an inclusion group (param2,
-MAVLink's newer grouping) form a union -- and outside every exclusion zone.
+zone says "the vehicle must stay within this area"; with inclusion groups
+(param2) MAVLink says the vehicle "must be inside ALL inclusion zones in a
+single group" and "inside at least one group". So a point must lie inside every
+inclusion zone of at least one group (one group, 0, when param2 is unused) and
+outside every exclusion zone.
 Legs are sampled every 10 m so a leg that cuts through an exclusion zone or
 across a concave inclusion boundary is found too.
 """
@@ -125,12 +127,22 @@ def check_geofence(mission: Mission, step_m: float = 10.0) -> list[Finding]:
                         f"(fence item {z['seq']})")
             if z["inclusion"]:
                 g = z["group"]
-                groups[g] = ins if g not in groups else (groups[g] | ins)
-                group_desc.setdefault(g, desc)
+                if g not in groups:
+                    groups[g] = ins.copy()
+                    group_desc[g] = np.where(ins, None, desc).astype(object)
+                else:
+                    group_desc[g] = np.where(~ins & (group_desc[g] == None), desc, group_desc[g])  # noqa: E711
+                    groups[g] &= ins
             else:
                 bad = np.where(ins & (bad == None), "inside the " + desc, bad)  # noqa: E711
-        for g, ins in groups.items():
-            bad = np.where(~ins & (bad == None), "outside the " + group_desc[g], bad)  # noqa: E711
+        if groups:
+            inside_some_group = np.zeros(x.shape, dtype=bool)
+            for ins in groups.values():
+                inside_some_group |= ins
+            first = group_desc[min(groups)]
+            why = np.array([("outside the " + d) if d is not None else "outside every inclusion group"
+                            for d in first], dtype=object)
+            bad = np.where(~inside_some_group & (bad == None), why, bad)  # noqa: E711
         return bad
 
     for chain in chains:

@@ -43,7 +43,9 @@ def load_mission_bytes(data: bytes, source: str, suffix: str = "", path: Path | 
     if not data.strip():
         raise InputError(f"{source}: empty file")
     head = data.lstrip()[:16]
-    if suffix == ".tlog" or (not head.startswith((b"{", b"[", b"QGC", b"\xef\xbb\xbf")) and _looks_binary(data)):
+    text_suffix = suffix in (".plan", ".waypoints", ".txt", ".wpl", ".mission", ".json")
+    if suffix == ".tlog" or (not text_suffix and not head.startswith((b"{", b"[", b"QGC", b"\xef\xbb\xbf"))
+                             and _looks_binary(data)):
         if data[:4] == b"\x0a\x0d\x0d\x0a":
             raise InputError(f"{source}: a pcapng packet capture, not a mission file or tlog")
         if path is None:

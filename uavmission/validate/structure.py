@@ -29,7 +29,7 @@ from dataclasses import replace
 
 from ..errors import InputError
 from ..mavlink import ENUMS, mavlink
-from ..mission import FENCE, MISSION, RALLY, Home, Mission, MissionItem, degrees_to_int
+from ..mission import FENCE, MISSION, RALLY, Home, Mission, MissionItem
 from .findings import Finding, error, warning, info
 
 CMD = mavlink
@@ -61,6 +61,8 @@ FIRMWARE_TYPES = {mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA: "ardupilot", mavlink.MAV_
 
 def decode_text(data: bytes, source: str) -> str:
     """UTF-8 text (a BOM is allowed); anything else is unreadable (InputError)."""
+    if data[:2] in (b"\xff\xfe", b"\xfe\xff") or data[:4] in (b"\xff\xfe\x00\x00", b"\x00\x00\xfe\xff"):
+        raise InputError(f"{source}: UTF-16/32 text; mission files are UTF-8 (save it as UTF-8)")
     if b"\x00" in data[:4096]:
         raise InputError(f"{source}: binary data, not a mission text file")
     try:
@@ -376,7 +378,7 @@ def read_wpl_text(text: str, source: str = "<waypoints>") -> tuple[Mission, list
             ws = raw.split()
             if len(ws) == 12:
                 f.append(warning(None, "wpl-separator",
-                                 f"line {n}: fields separated by spaces, not tabs (QGC needs tabs)"))
+                                 f"line {n}: fields not separated by single tabs (QGC splits on tabs; pymavlink on any space)"))
                 fields = ws
             else:
                 f.append(error(None, "wpl-fields", f"line {n}: {len(fields)} fields, a WPL item has 12"))

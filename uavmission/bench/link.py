@@ -1,0 +1,202 @@
+"""``uavmission bench link``: mission upload speed and reliability against MAVSDK's autopilot.
+
+* ``speed``: a 700-item upload over loopback and through the relay with added
+  one-way delay, for several ``--lookahead`` values, against the stop-and-wait
+  limit N x RTT (the vehicle asks for one item per round trip; sending the next
+  items with each answer lets it take several per round trip).
+* ``faults``: upload + verify trials through a seeded lossy relay; each trial's
+  outcome is checked against what the vehicle really holds (MAVSDK's own
+  incoming-mission callback): a reported success with a wrong mission, or a
+  reported failure while the vehicle holds the whole mission, is counted as a lie.
+"""
+
+from __future__ import annotations
+
+import json
+import socket
+import statistics
+import time
+
+from ..mavlink import mavlink
+from ..mission import Mission, MissionItem
+
+
+def _free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def survey_items(n: int) -> tuple[MissionItem, ...]:
+    """``n`` NAV_WAYPOINTs on a lawnmower grid (generic firmware: item 0 is a real item)."""
+    out = []
+    for i in range(n):
+        row, col = divmod(i, 25)
+        col = col if row % 2 == 0 else 24 - col
+        out.append(MissionItem.at(i, mavlink.MAV_CMD_NAV_WAYPOINT, 47.39 + row * 4e-4, 8.54 + col * 6e-4,
+                                  80.0 + (i % 5), params=(0.0, 10.0, 0.0, 0.0)))
+    return tuple(out)
+
+
+def _same(a, b) -> bool:
+    from ..link.compare import compare_items
+    return len(a) == len(b) and not compare_items(a, b, "generic")
+
+
+def run_trial(n_items: int, loss: float, seed: int, *, duplicate: float = 0.05, reorder: float = 0.05,
+              delay_s: float = 0.0, jitter_s: float = 0.0, verify: bool = True, options=None) -> dict:
+    """One upload (+ verify) of ``n_items`` through a relay; the outcome checked against the vehicle."""
+    from ..errors import UavMissionError
+    from ..link.connection import Link
+    from ..link.protocol import MissionClient, TransferOptions, upload_mission
+    from ..link.relay import LossyRelay
+    from ..link.vehicle_sim import MavsdkVehicle
+
+    items = survey_items(n_items)
+    mission = Mission(items=items, firmware="generic")
+    vport = _free_port()
+    out = {"items": n_items, "loss": loss, "seed": seed, "ok": False, "error": None}
+    with MavsdkVehicle(vport) as vehicle, LossyRelay(vport, loss=loss, duplicate=duplicate, reorder=reorder,
+                                                     delay_s=delay_s, jitter_s=jitter_s, seed=seed) as relay:
+        link = Link(f"udpout:127.0.0.1:{relay.port}")
+        try:
+            ts, tc = link.wait_vehicle(15)
+            client = MissionClient(link, ts, tc, options or TransferOptions(), firmware="generic")
+            t0 = time.monotonic()
+            summary = upload_mission(client, mission, verify=verify)
+            out["ok"] = True
+            out["seconds"] = round(time.monotonic() - t0, 3)
+            up = summary["transfers"][0]
+            out.update(attempts=up["attempts"], settled=up["settled_by_download"],
+                       upload_s=up["duration_s"], srtt_ms=_srtt_ms(client))
+        except UavMissionError as exc:
+            out["error"] = str(exc)
+        finally:
+            link.close()
+        time.sleep(0.2)  # MAVSDK reports an accepted mission just after its ACK
+        held = vehicle.successful()
+        holds_all = bool(held) and _same(items, held[-1])
+        out["vehicle_holds_all"] = holds_all
+        out["lie"] = (out["ok"] and not holds_all) or (not out["ok"] and holds_all)
+        out["relay"] = {"dropped": relay.stats.dropped, "received": relay.stats.received}
+    return out
+
+
+def _srtt_ms(client) -> float | None:
+    rto = getattr(client, "_rto_upload", None)
+    return None if rto is None or rto.srtt is None else round(rto.srtt * 1e3, 3)
+
+
+def speed(n_items: int, delays_ms: list[float], lookaheads: list[int], repeats: int) -> list[dict]:
+    """Upload time per (one-way delay, lookahead), and N x RTT with the RTT measured on the same path."""
+    from ..link.connection import Link
+    from ..link.protocol import MissionClient, TransferOptions
+    from ..link.relay import LossyRelay
+    from ..link.vehicle_sim import MavsdkVehicle
+
+    rows = []
+    items = survey_items(n_items)
+    for delay_ms in delays_ms:
+        vport = _free_port()
+        with MavsdkVehicle(vport) as vehicle:
+            relay = LossyRelay(vport, delay_s=delay_ms / 1e3).start() if delay_ms else None
+            port = relay.port if relay else vport
+            link = Link(f"udpout:127.0.0.1:{port}")
+            try:
+                ts, tc = link.wait_vehicle(15)
+                rtt = _measure_rtt(link, ts, tc)
+                uploads = 0
+                for la in lookaheads:
+                    times = []
+                    for _ in range(repeats):
+                        client = MissionClient(link, ts, tc, TransferOptions(lookahead=la), firmware="generic")
+                        t0 = time.monotonic()
+                        client.upload(items)
+                        times.append(time.monotonic() - t0)
+                        uploads += 1
+                    vehicle_ok = _same(items, vehicle.wait_mission(5.0, count=uploads))
+                    rows.append({"one_way_delay_ms": delay_ms, "lookahead": la, "items": n_items,
+                                 "median_s": round(statistics.median(times), 3), "runs": repeats,
+                                 "rtt_ms": round(rtt * 1e3, 3), "n_rtt_s": round(n_items * rtt, 3),
+                                 "vs_n_rtt": round(statistics.median(times) / (n_items * rtt), 3),
+                                 "vehicle_holds_all": vehicle_ok})
+            finally:
+                link.close()
+                if relay:
+                    relay.close()
+    return rows
+
+
+def _measure_rtt(link, ts, tc, samples: int = 20) -> float:
+    """Median MISSION_REQUEST_LIST -> MISSION_COUNT round trip (the vehicle answers it at once)."""
+    vals = []
+    for _ in range(samples):
+        t0 = time.monotonic()
+        link.send(mavlink.MAVLink_mission_request_list_message(ts, tc, 0))
+        deadline = t0 + 1.0
+        while time.monotonic() < deadline:
+            m = link.recv(deadline - time.monotonic())
+            if m is not None and m.get_type() == "MISSION_COUNT":
+                vals.append(time.monotonic() - t0)
+                break
+        # end the download the vehicle just started
+        link.send(mavlink.MAVLink_mission_ack_message(ts, tc, mavlink.MAV_MISSION_OPERATION_CANCELLED, 0))
+        time.sleep(0.01)
+    return statistics.median(vals) if vals else float("nan")
+
+
+def faults(n_items: int, losses: list[float], trials: int, seed: int, verify: bool = True) -> list[dict]:
+    rows = []
+    for loss in losses:
+        results = [run_trial(n_items, loss, seed + k, verify=verify) for k in range(trials)]
+        ok = [r for r in results if r["ok"]]
+        rows.append({"items": n_items, "loss": loss, "trials": trials, "ok": len(ok),
+                     "lies": sum(r["lie"] for r in results),
+                     "median_s": round(statistics.median([r["seconds"] for r in ok]), 2) if ok else None,
+                     "max_s": round(max(r["seconds"] for r in ok), 2) if ok else None,
+                     "restarted": sum(1 for r in ok if r.get("attempts", 1) > 1),
+                     "settled_by_download": sum(1 for r in ok if r.get("settled")),
+                     "errors": sorted({r["error"] for r in results if r["error"]})[:3]})
+    return rows
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("--mode", choices=("speed", "faults", "all"), default="all")
+    parser.add_argument("--items", type=int, default=700, help="mission size (default 700)")
+    parser.add_argument("--delays-ms", default="0,10,25", help="one-way relay delays for speed (default 0,10,25)")
+    parser.add_argument("--lookaheads", default="0,1,4", help="lookahead values for speed (default 0,1,4)")
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--losses", default="0.05,0.1,0.2", help="loss rates for faults (default 0.05,0.1,0.2)")
+    parser.add_argument("--trials", type=int, default=5, help="trials per loss rate (default 5)")
+    parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--no-verify", action="store_true", help="faults: upload only")
+    parser.add_argument("--json", metavar="FILE", help="also write the results as JSON")
+
+
+def run(args) -> int:
+    from ..link.vehicle_sim import _quiet_mavsdk
+    _quiet_mavsdk()
+    result = {}
+    if args.mode in ("speed", "all"):
+        rows = speed(args.items, [float(v) for v in args.delays_ms.split(",")],
+                     [int(v) for v in args.lookaheads.split(",")], args.repeats)
+        result["speed"] = rows
+        print(f"{'delay ms':>8} {'lookahead':>9} {'items':>5} {'upload s':>9} {'RTT ms':>7} {'N*RTT s':>8} {'/N*RTT':>7}")
+        for r in rows:
+            print(f"{r['one_way_delay_ms']:>8g} {r['lookahead']:>9} {r['items']:>5} {r['median_s']:>9.3f} "
+                  f"{r['rtt_ms']:>7.2f} {r['n_rtt_s']:>8.2f} {r['vs_n_rtt']:>7.2f}")
+    if args.mode in ("faults", "all"):
+        rows = faults(args.items, [float(v) for v in args.losses.split(",")], args.trials, args.seed,
+                      verify=not args.no_verify)
+        result["faults"] = rows
+        print(f"{'loss':>5} {'items':>5} {'ok':>7} {'lies':>4} {'median s':>8} {'max s':>7} {'restarts':>8} {'settled':>7}")
+        for r in rows:
+            print(f"{r['loss']:>5.2f} {r['items']:>5} {r['ok']:>3}/{r['trials']:<3} {r['lies']:>4} "
+                  f"{r['median_s'] if r['median_s'] is not None else '-':>8} {r['max_s'] if r['max_s'] is not None else '-':>7} "
+                  f"{r['restarted']:>8} {r['settled_by_download']:>7}")
+            for e in r["errors"]:
+                print(f"      error: {e}")
+    if args.json:
+        from .._io import atomic_write
+        atomic_write(args.json, json.dumps(result, indent=2))
+    return 0
