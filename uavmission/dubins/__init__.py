@@ -24,6 +24,9 @@ on disk for later processes).
 from __future__ import annotations
 
 import math
+import os
+import threading
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
@@ -32,11 +35,11 @@ from .kernel import WORDS
 from .path import DubinsPath, Segment
 
 __all__ = ["shortest_length", "shortest_path", "word_length", "length_matrix", "length_matrices",
-           "DubinsPath", "Segment", "WORDS"]
+           "DubinsPath", "Segment", "WORDS", "threads", "set_threads"]
 
 
-#: length_matrix runs on all cores from this many paths on (below, thread start-up
-#: costs more than it saves)
+#: batched kernels use one more thread per this many paths (below it, handing
+#: work to a thread costs more than it saves)
 PARALLEL_MIN_PATHS = 128 * 128
 
 
@@ -157,17 +160,19 @@ def _headings(name: str, h) -> np.ndarray:
 def length_matrix(p0, p1, headings0, headings1, rho: float) -> np.ndarray:
     """(k0, k1) shortest lengths (m) from (p0, headings0[i]) to (p1, headings1[j]).
 
-    The inner loop of every planner: one numba kernel, vectorised over headings1,
-    rows on all cores for large grids.
+    The inner loop of every planner: one numba kernel, vectorised over headings1;
+    large grids split their rows over ``threads()`` threads.
     """
     r = _check_rho(rho)
     x0, y0 = _point("p0", p0)
     x1, y1 = _point("p1", p1)
     h0 = _headings("headings0", headings0)
     h1 = _headings("headings1", headings1)
-    if h0.size * h1.size >= PARALLEL_MIN_PATHS:
-        return _k.grid_lengths(x1 - x0, y1 - y0, h0, h1, r)
-    return _k.grid_lengths_serial(x1 - x0, y1 - y0, h0, h1, r)
+    out = np.empty((h0.size, h1.size))
+    s0, c0 = _k.sincos(h0)
+    s1, c1 = _k.sincos(h1)
+    _split(_k.grid_rows, h0.size, h1.size, (out, x1 - x0, y1 - y0, h0, s0, c0, h1, s1, c1, r))
+    return out
 
 
 def length_matrices(points, headings, rho: float) -> np.ndarray:
@@ -181,4 +186,78 @@ def length_matrices(points, headings, rho: float) -> np.ndarray:
         raise ValueError(f"points must have shape (n, 2), got {pts.shape}")
     _check_finite("points", pts, 2)
     h = _headings("headings", headings)
-    return _k.grids_lengths(np.ascontiguousarray(pts[:, 0]), np.ascontiguousarray(pts[:, 1]), h, r)
+    m = max(len(pts) - 1, 0)
+    out = np.empty((m, h.size, h.size))
+    s, c = _k.sincos(h)
+    _split(_k.grids_rows, m * h.size, h.size,
+           (out, np.ascontiguousarray(pts[:, 0]), np.ascontiguousarray(pts[:, 1]), h, s, c, r))
+    return out
+
+
+# --- threads -----------------------------------------------------------------------------------
+# The kernels release the GIL; big batches split their rows over a small pool of
+# Python threads (the caller works on one share). Unlike numba's parallel=True
+# (GNU OpenMP here) this is fork-safe (a forked child starts a new pool), safe to
+# call from several threads at once, and never spins idle workers on a shared machine.
+
+_pool: ThreadPoolExecutor | None = None
+_pool_lock = threading.Lock()
+_threads: int | None = None
+
+
+def _default_threads() -> int:
+    env = os.environ.get("UAVMISSION_THREADS", "")
+    if env.strip().isdigit() and int(env) > 0:
+        return int(env)
+    try:
+        return max(len(os.sched_getaffinity(0)), 1)
+    except AttributeError:  # pragma: no cover - not Linux
+        return max(os.cpu_count() or 1, 1)
+
+
+def threads() -> int:
+    """Threads the batched kernels use (default: the CPUs this process may run on,
+    or ``UAVMISSION_THREADS``)."""
+    return _threads if _threads is not None else _default_threads()
+
+
+def set_threads(n: int | None) -> None:
+    """Use ``n`` threads for the batched kernels (None: back to the default)."""
+    global _threads
+    if n is not None and (int(n) != n or n < 1):
+        raise ValueError(f"threads must be a positive integer, got {n!r}")
+    _threads = None if n is None else int(n)
+
+
+def _get_pool(workers: int) -> ThreadPoolExecutor:
+    global _pool
+    with _pool_lock:
+        if _pool is None or _pool._max_workers < workers:  # noqa: SLF001
+            old, _pool = _pool, ThreadPoolExecutor(max_workers=workers,
+                                                   thread_name_prefix="uavmission-dubins")
+            if old is not None:
+                old.shutdown(wait=False)
+        return _pool
+
+
+def _after_fork_in_child() -> None:
+    global _pool
+    _pool = None  # its threads do not exist in the child
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_after_fork_in_child)
+
+
+def _split(kernel, rows: int, row_size: int, args: tuple) -> None:
+    """Run ``kernel(*args, i0, i1)`` over rows 0..rows, split over threads when big."""
+    t = min(threads(), max(rows * row_size // PARALLEL_MIN_PATHS, 1), max(rows, 1))
+    if t <= 1:
+        kernel(*args, 0, rows)
+        return
+    bounds = [rows * j // t for j in range(t + 1)]
+    pool = _get_pool(t - 1)
+    futures = [pool.submit(kernel, *args, bounds[j], bounds[j + 1]) for j in range(1, t)]
+    kernel(*args, bounds[0], bounds[1])
+    for f in futures:
+        f.result()

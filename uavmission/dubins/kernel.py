@@ -37,17 +37,9 @@ bit for bit in every kernel.
 from __future__ import annotations
 
 import math
-import os
 
 import numpy as np
-
-# numba's OpenMP layer spins its idle workers by default; on a 2-core machine
-# shared with other processes that makes a parallel call 10-20x slower than a
-# serial one. Passive waiting costs a few microseconds per call instead. (Only
-# effective if set before the first parallel kernel runs in this process.)
-os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
-
-from numba import njit, prange  # noqa: E402
+from numba import njit
 
 TWO_PI = 2.0 * math.pi
 PI = math.pi
@@ -384,7 +376,7 @@ def _word_arcs(w, dx, dy, h0, h1, s0, c0, s1, c1):
 _BLOCK = 512
 
 
-@njit(**_OPTS)
+@njit(nogil=True, **_OPTS)
 def pair_lengths(x0, y0, h0, x1, y1, h1, rho):
     """Shortest lengths (m) for 1-d arrays of pose pairs.
 
@@ -412,7 +404,7 @@ def pair_lengths(x0, y0, h0, x1, y1, h1, rho):
     return out
 
 
-@njit(**_OPTS)
+@njit(nogil=True, **_OPTS)
 def pair_word_lengths(x0, y0, h0, x1, y1, h1, rho, word):
     """Lengths (m) of word ``word`` (index into WORDS) for 1-d arrays of pose pairs."""
     n = x0.shape[0]
@@ -448,7 +440,7 @@ def pair_path(x0, y0, h0, x1, y1, h1, rho):
     return bw, t, p, q
 
 
-@njit(**_OPTS)
+@njit(nogil=True, **_OPTS)
 def _grid_row(out_row, ndx, ndy, a, s0, c0, h1, s1, c1, with_ccc, rho):
     k1 = h1.shape[0]
     if with_ccc:
@@ -468,7 +460,7 @@ def all_finite(a):
     return True
 
 
-@njit(**_OPTS)
+@njit(nogil=True, **_OPTS)
 def _sincos(h):
     """sin and cos of every heading (one implementation for every kernel)."""
     n = h.shape[0]
@@ -490,48 +482,34 @@ def _sincos1(h):
     return math.sin(h), math.cos(h)
 
 
-@njit(**_OPTS)
-def grid_lengths_serial(dx, dy, h0, h1, rho):
-    """(k0, k1) shortest lengths (m) from (0, 0, h0[i]) to (dx, dy, h1[j]), dx/dy in metres."""
-    k0 = h0.shape[0]
-    out = np.empty((k0, h1.shape[0]))
-    s0, c0 = _sincos(h0)
-    s1, c1 = _sincos(h1)
+@njit(nogil=True, **_OPTS)
+def sincos(h):
+    """(sin h, cos h) arrays for a 1-d array of headings (the kernels' own sin/cos)."""
+    return _sincos(h)
+
+
+@njit(nogil=True, **_OPTS)
+def grid_rows(out, dx, dy, h0, s0, c0, h1, s1, c1, rho, i0, i1):
+    """Rows i0..i1 of the (k0, k1) shortest lengths (m) from (0, 0, h0[i]) to (dx, dy, h1[j]).
+
+    dx, dy in metres; s*/c* the headings' sin/cos. Releases the GIL, so callers
+    split the rows over threads.
+    """
     ndx = dx / rho
     ndy = dy / rho
     with_ccc = ndx * ndx + ndy * ndy < 16.0
-    for i in range(k0):
+    for i in range(i0, i1):
         _grid_row(out[i], ndx, ndy, h0[i], s0[i], c0[i], h1, s1, c1, with_ccc, rho)
-    return out
 
 
-@njit(parallel=True, **_OPTS)
-def grid_lengths(dx, dy, h0, h1, rho):
-    """grid_lengths_serial with the rows spread over the cores."""
-    k0 = h0.shape[0]
-    out = np.empty((k0, h1.shape[0]))
-    s0, c0 = _sincos(h0)
-    s1, c1 = _sincos(h1)
-    ndx = dx / rho
-    ndy = dy / rho
-    with_ccc = ndx * ndx + ndy * ndy < 16.0
-    for i in prange(k0):
-        _grid_row(out[i], ndx, ndy, h0[i], s0[i], c0[i], h1, s1, c1, with_ccc, rho)
-    return out
-
-
-@njit(parallel=True, **_OPTS)
-def grids_lengths(px, py, h, rho):
-    """(n-1, k, k) shortest lengths (m) between consecutive points over all heading pairs."""
-    n = px.shape[0]
+@njit(nogil=True, **_OPTS)
+def grids_rows(out, px, py, h, s, c, rho, m0, m1):
+    """Flat rows m0..m1 (row m = edge m // k, heading m % k) of the (n-1, k, k) lengths
+    between consecutive points (px[e], py[e]) -> (px[e+1], py[e+1])."""
     k = h.shape[0]
-    m = max(n - 1, 0)
-    out = np.empty((m, k, k))
-    s, c = _sincos(h)
-    for idx in prange(m * k):
+    for idx in range(m0, m1):
         e = idx // k
         i = idx - e * k
         ndx = (px[e + 1] - px[e]) / rho
         ndy = (py[e + 1] - py[e]) / rho
         _grid_row(out[e, i], ndx, ndy, h[i], s[i], c[i], h, s, c, ndx * ndx + ndy * ndy < 16.0, rho)
-    return out

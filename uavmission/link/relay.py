@@ -11,7 +11,8 @@ Each datagram (one MAVLink frame, as pymavlink and MAVSDK send them) is, in
 each direction independently: dropped with probability ``loss``; otherwise
 duplicated with probability ``duplicate``; held back and sent after the next
 datagram with probability ``reorder``; and delivered after ``delay_s`` plus a
-uniform jitter in ``[0, jitter_s]``. All random choices come from one
+uniform jitter in ``[0, jitter_s]``. ``drop_filter`` drops chosen datagrams
+(e.g. every MISSION_ACK, see :func:`mavlink_msgid`). All random choices come from one
 ``random.Random(seed)``, so a run is reproducible up to thread timing.
 """
 
@@ -43,7 +44,7 @@ class LossyRelay:
     def __init__(self, vehicle_port: int, *, vehicle_host: str = "127.0.0.1", listen_port: int = 0,
                  loss: float = 0.0, duplicate: float = 0.0, reorder: float = 0.0,
                  delay_s: float = 0.0, jitter_s: float = 0.0, seed: int = 0,
-                 loss_up: float | None = None, loss_down: float | None = None):
+                 loss_up: float | None = None, loss_down: float | None = None, drop_filter=None):
         for name, p in (("loss", loss), ("duplicate", duplicate), ("reorder", reorder)):
             if not 0.0 <= p < 1.0:
                 raise ValueError(f"relay {name} probability must be in [0, 1), got {p}")
@@ -52,6 +53,8 @@ class LossyRelay:
         self.duplicate, self.reorder = duplicate, reorder
         self.delay_s, self.jitter_s = delay_s, jitter_s
         self.rng = random.Random(seed)
+        #: optional ``f(direction, datagram) -> bool``: True drops the datagram (targeted faults in tests)
+        self.drop_filter = drop_filter
         self.stats = RelayStats()
         self._client_sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self._client_sock.bind(("127.0.0.1", listen_port))
@@ -93,6 +96,9 @@ class LossyRelay:
     def _incoming(self, direction: str, data: bytes, now: float) -> None:
         st = self.stats
         st.received[direction] += 1
+        if self.drop_filter is not None and self.drop_filter(direction, data):
+            st.dropped[direction] += 1
+            return
         if self.rng.random() < self.loss[direction]:
             st.dropped[direction] += 1
             return
@@ -162,3 +168,12 @@ class LossyRelay:
             while self._queue and self._queue[0][0] <= now:
                 _, _, d, data = heapq.heappop(self._queue)
                 self._deliver(d, data)
+
+
+def mavlink_msgid(datagram: bytes) -> int | None:
+    """The message id of the first MAVLink frame in a datagram (v1 or v2), None if it is not one."""
+    if len(datagram) >= 10 and datagram[0] == 0xFD:
+        return int.from_bytes(datagram[7:10], "little")
+    if len(datagram) >= 6 and datagram[0] == 0xFE:
+        return datagram[5]
+    return None
