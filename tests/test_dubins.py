@@ -268,6 +268,26 @@ def test_length_matrices_per_consecutive_pair():
     assert length_matrices(pts[:1], h, 5.0).shape == (0, 24, 24)
 
 
+def test_threads_setting():
+    from uavmission.dubins import set_threads, threads
+    assert threads() >= 1
+    set_threads(3)
+    assert threads() == 3
+    set_threads(None)
+    with pytest.raises(ValueError):
+        set_threads(0)
+
+
+def test_forked_child_can_use_the_kernels():
+    import multiprocessing as mp
+    h = np.linspace(0, 2 * np.pi, 200, endpoint=False)
+    parent = length_matrix((0, 0), (300, 100), h, h, 50.0)  # the thread pool exists now
+    ctx = mp.get_context("fork")
+    with ctx.Pool(1) as pool:
+        child = pool.apply_async(length_matrix, ((0, 0), (300, 100), h, h, 50.0)).get(timeout=60)
+    assert np.array_equal(child, parent)
+
+
 def test_broadcasting_shapes():
     q0 = np.zeros((4, 1, 3))
     q1 = np.random.default_rng(0).uniform(-5, 5, (5, 3))
@@ -315,11 +335,17 @@ def test_bad_shapes_and_words():
 
 @pytest.mark.parametrize("p1", [(700.0, -300.0), (3.0, 5.0)])
 def test_large_length_matrix_runs_parallel_and_agrees(p1):
-    # 130 x 130 >= PARALLEL_MIN_PATHS: the multi-core kernel
-    from uavmission.dubins import PARALLEL_MIN_PATHS
+    # 130 x 130 >= 2 PARALLEL_MIN_PATHS: rows split over two threads
+    from uavmission.dubins import PARALLEL_MIN_PATHS, set_threads
     h = np.linspace(-np.pi, np.pi, 130, endpoint=False)
-    assert h.size ** 2 >= PARALLEL_MIN_PATHS
-    M = length_matrix((0.0, 0.0), p1, h, h, 2.0)
+    assert h.size ** 2 >= 2 * PARALLEL_MIN_PATHS
+    set_threads(2)
+    try:
+        M = length_matrix((0.0, 0.0), p1, h, h, 2.0)
+        Ms = length_matrices([(0.0, 0.0), p1, (0.0, 0.0)], h, 2.0)
+    finally:
+        set_threads(None)
+    assert np.array_equal(Ms[0], M)
     H0, H1 = np.meshgrid(h, h, indexing="ij")
     z = np.zeros(H0.size)
     got = shortest_length(np.column_stack([z, z, H0.ravel()]),

@@ -254,3 +254,18 @@ def test_reader_accepts_path_bytes_and_text_alike():
         read_plan(F)
     doc = copy.deepcopy(_doc())
     assert read_mission(json.dumps(doc).encode("utf-16")).firmware == "px4"
+
+
+@pytest.mark.parametrize("lat, lon, code", [(123.0, 8.5, "lat-out-of-range"), (-95.0, 8.5, "lat-out-of-range"),
+                                            (47.4, 181.5, "lon-out-of-range")])
+def test_position_off_the_globe_is_a_problem(lat, lon, code):
+    doc = _doc()
+    item = next(d for d in doc["mission"]["items"] if d["command"] == 16 and d["frame"] == 3)
+    k = doc["mission"]["items"].index(item)
+    item["params"][4:6] = [lat, lon]
+    m, problems = _problems(doc)
+    hits = [p for p in problems if p.code == code]
+    assert len(hits) == 1 and f"mission.items[{k}]" in hits[0].message
+    # the item keeps what the file says, so the validator can show it too
+    got = m.items[hits[0].item_index]
+    assert (got.x, got.y) == (round(lat * 1e7), round(lon * 1e7))

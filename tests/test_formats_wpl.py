@@ -166,3 +166,16 @@ def test_ardupilot_items_written_as_they_are():
     m = read_wpl(F / "ArduPlane_MainFlight_ap1.txt")
     again = read_wpl(write_wpl(m))
     assert again.items == m.items and again.home == m.home
+
+
+@pytest.mark.parametrize("lat, lon, code", [(123.0, 149.1, "lat-out-of-range"), (-95.0, 149.1, "lat-out-of-range"),
+                                            (-35.1, -180.5, "lon-out-of-range")])
+def test_position_off_the_globe_is_a_problem(lat, lon, code):
+    text = _lines(GOOD, WP, (2, 0, 3, 16, 0, 0, 0, 0, lat, lon, 100, 1))
+    with pytest.raises(InputError, match=rf"<text>: line 4: {'latitude' if code[:3] == 'lat' else 'longitude'}"):
+        read_wpl(text)
+    m, problems = read_wpl(text, strict=False)
+    assert [(p.line, p.code, p.item_index) for p in problems] == [(4, code, 2)]
+    assert (m.items[2].x, m.items[2].y) == (round(lat * 1e7), round(lon * 1e7))
+    # a non-global frame (MAV_FRAME_MISSION) carries no position: not checked
+    assert read_wpl(_lines(GOOD, (1, 0, 2, 178, 0, 22, -1, 0, 123.0, 0, 0, 1)), strict=False)[1] == []

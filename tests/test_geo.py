@@ -151,3 +151,11 @@ def test_compass_conversions():
     assert np.allclose(back, comp)
     assert np.all((back >= 0) & (back < 360))
     assert heading_rad_to_compass_deg(-1e-18) == 90.0
+
+
+def test_frames_pickle_and_compare_by_origin():
+    import pickle
+    frame = LocalFrame(-33.9, 151.2)
+    again = pickle.loads(pickle.dumps(frame))
+    assert again == frame and hash(again) == hash(frame)
+    assert np.allclose(again.to_local(-33.91, 151.21), frame.to_local(-33.91, 151.21), atol=0)

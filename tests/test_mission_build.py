@@ -131,7 +131,8 @@ def test_land_end_geometry():
     assert (land.x, land.y) == (473977420, 85455940)
     touch = _local([land])[0]
     a = _local([start])[0]
-    np.testing.assert_allclose(a, touch - [400.0, 0.0], atol=0.05)  # 10 x 40 m approach, heading east
+    # a 4 deg glide from 40 m (PX4 rejects steeper than FW_LND_ANG, default 5 deg), heading east
+    np.testing.assert_allclose(a, touch - [40.0 / math.tan(math.radians(4.0)), 0.0], atol=0.05)
     c = _local([loiter])[0]
     assert abs(c[1] - touch[1]) == pytest.approx(80.0, abs=0.05)  # circle tangent to the approach line
     assert c[0] == pytest.approx(a[0], abs=0.05)

@@ -193,15 +193,43 @@ def test_bound_never_above_any_feasible_tour(data):
     assert _tour_length_ref(pts, tour.headings, RHO, sp, closed) >= lb - tol
 
 
-def test_bound_below_fine_grid_optimum_paper_like():
-    rng = np.random.default_rng(21)
-    for _ in range(3):
-        pts = rng.uniform(0, 1000, size=(6, 2))
-        tour = plan_optimal(pts, RHO, gap=1e-4, time_budget_s=3.0)
-        grid_best, h = _grid_dp_ref(pts, RHO, 180)
-        assert tour.lower_bound <= grid_best + 1e-9
-        # and the planner's tour is no longer than the 2-degree grid optimum
-        assert tour.length <= grid_best + 1e-6
+def _polish_ref(pts, h, rho, sweeps=12):
+    """Independent local search: per heading, the best of 41 values in +-delta (shared kernel)."""
+    h = np.array(h, float)
+    n = len(pts)
+    delta = 2 * math.pi / 180
+    for _ in range(sweeps):
+        for i in range(n):
+            cand = h[i] + np.linspace(-delta, delta, 41)
+            tot = np.zeros_like(cand)
+            if i > 0:
+                q0 = np.broadcast_to([pts[i - 1, 0], pts[i - 1, 1], h[i - 1]], (41, 3))
+                tot += shortest_length(q0, np.column_stack([np.full(41, pts[i, 0]),
+                                                            np.full(41, pts[i, 1]), cand]), rho)
+            if i < n - 1:
+                q1 = np.broadcast_to([pts[i + 1, 0], pts[i + 1, 1], h[i + 1]], (41, 3))
+                tot += shortest_length(np.column_stack([np.full(41, pts[i, 0]),
+                                                        np.full(41, pts[i, 1]), cand]), q1, rho)
+            h[i] = cand[int(np.argmin(tot))]
+        delta *= 0.5
+    return h
+
+
+@pytest.mark.parametrize("family", ["paper", "close"])
+def test_tight_bound_below_an_independent_near_optimum(family):
+    """A bound certified to 1e-5 must stay below a near-optimal tour found independently
+    (fine grid DP + local search on the shared kernel): a bound that is even slightly
+    too high would show here, where random tours are far too long to catch it."""
+    from uavmission.bench.instances import close_instance, paper_instance
+    make = paper_instance if family == "paper" else close_instance
+    for seed in range(2):
+        pts = make(6, 100 + seed)
+        tour = plan_optimal(pts, RHO, gap=1e-5, time_budget_s=1.0)
+        _, h = _grid_dp_ref(pts, RHO, 180)
+        ref = _tour_length_ref(pts, _polish_ref(pts, h, RHO), RHO)
+        assert tour.lower_bound <= ref + 1e-9
+        # and the planner's tour is no longer than that independent near-optimum
+        assert tour.length <= ref + 1e-6
 
 
 # ------------------------------------------------------------ the numbers ----
@@ -425,3 +453,20 @@ def test_bad_arguments_are_one_line_planning_errors():
         plan_optimal(np.array([[0.0, 0.0], [np.nan, 1.0]]), RHO)
     with pytest.raises(PlanningError, match="turn radius"):
         plan_optimal(pts, -1.0)
+
+
+@pytest.mark.stress
+def test_stress_bound_below_independent_near_optima():
+    """More instances of the tight check (``make stress`` runs the full size)."""
+    from conftest import stress_size
+    from uavmission.bench.instances import close_instance, paper_instance
+    rng = np.random.default_rng(2026)
+    for j in range(stress_size(3, 60)):
+        n = int(rng.integers(3, 8))
+        make = paper_instance if j % 2 == 0 else close_instance
+        pts = make(n, 5000 + j)
+        tour = plan_optimal(pts, RHO, gap=1e-5, time_budget_s=0.5)
+        _, h = _grid_dp_ref(pts, RHO, 120)
+        ref = _tour_length_ref(pts, _polish_ref(pts, h, RHO, sweeps=10), RHO)
+        assert tour.lower_bound <= ref + 1e-9, (j, n)
+        assert tour.length <= ref + 1e-6, (j, n)

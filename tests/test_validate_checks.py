@@ -495,3 +495,51 @@ def test_two_arcs_joined_by_a_very_short_straight(second_sign, straight_m, n2):
     assert ok.ok, ok.to_table()
     assert all(t.implied_radius_m >= R * 0.999 for t in ok.turns)
     assert not validate_mission(m, radius_m=1.03 * R).ok
+
+
+# --------------------------------------------------------------------------- loiters flown as orbits
+def _unlim(x, y, r):
+    return lambda s: wp(s, x, y, cmd=M.MAV_CMD_NAV_LOITER_UNLIM, params=(0, 0, r, 0))
+
+
+@pytest.mark.parametrize("clockwise", [True, False])
+def test_loiter_entered_tangentially_is_not_a_turn(clockwise):
+    # legs along +x ending at (0, 0); the orbit (radius 100) is tangent there, its centre
+    # 100 m to the right (clockwise) or left: the approach continues straight onto the orbit
+    R = 100.0
+    cy = -R if clockwise else R
+    m = mission_from_xy([(-600.0, 0.0), (-300.0, 0.0), (0.0, 0.0)],
+                        extra=[_unlim(0.0, cy, R if clockwise else -R)])
+    rep = validate_mission(m, radius_m=90.0)
+    assert codes(rep) == set(), rep.findings
+    # the same orbit flown the wrong way round needs a half turn at the last waypoint
+    wrong = validate_mission(mission_from_xy([(-600.0, 0.0), (-300.0, 0.0), (0.0, 0.0)],
+                                             extra=[_unlim(0.0, cy, -R if clockwise else R)]), radius_m=90.0)
+    assert "turn-too-tight" in codes(wrong)
+
+
+def test_loiter_approach_judged_on_the_tangent_leg():
+    # waypoint W at (0, 0) after a leg along +x; orbit centre C = (d, e) radius R, CCW.
+    # The leg from W meets the orbit at the tangent point; its direction (formula here)
+    # sets the turn at W, which must fit the 300 m incoming leg: R_max = 300 / tan(delta/2).
+    R, C = 80.0, (400.0, 500.0)
+    d = math.hypot(*C)
+    base, alpha = math.atan2(C[1], C[0]), math.acos(R / d)
+    # the two tangent points seen from W; on a CCW orbit the travel direction at T is the
+    # radius turned +90 deg, and the leg W->T must point along it
+    cands = []
+    for a in (base + math.pi + alpha, base + math.pi - alpha):
+        t = (C[0] + R * math.cos(a), C[1] + R * math.sin(a))
+        v = (-(t[1] - C[1]), t[0] - C[0])
+        if t[0] * v[0] + t[1] * v[1] > 0:
+            cands.append(t)
+    (tx, ty), = cands
+    delta = math.atan2(ty, tx)
+    limit = 300.0 / math.tan(abs(delta) / 2)
+    m = mission_from_xy([(-300.0, 0.0), (0.0, 0.0)], extra=[_unlim(C[0], C[1], -R)])
+    ok = validate_mission(m, radius_m=0.97 * limit)
+    turn = next(t for t in ok.turns if t.seq == 3)
+    assert turn.angle_deg == pytest.approx(math.degrees(abs(delta)), abs=0.1)
+    assert turn.implied_radius_m == pytest.approx(limit, rel=2e-3)
+    assert "turn-too-tight" not in codes(ok)
+    assert "turn-too-tight" in codes(validate_mission(m, radius_m=1.05 * limit))

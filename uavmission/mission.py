@@ -149,6 +149,11 @@ import numpy as np  # noqa: E402
 
 ENDS = ("rtl", "loiter", "land")
 
+#: default final-approach glide slope (deg): below PX4's FW_LND_ANG default of 5 deg (its
+#: feasibility check rejects a steeper approach) with room for position rounding; ArduPlane
+#: has no such limit and flies it as a gentle TECS descent
+LAND_GLIDE_SLOPE_DEG = 4.0
+
 
 @dataclass(frozen=True)
 class MissionOptions:
@@ -165,8 +170,9 @@ class MissionOptions:
     * ``end``: "rtl", "loiter" (NAV_LOITER_UNLIM, radius rho, entered
       tangentially at the last target, turning as the last turn did unless
       ``loiter_clockwise`` says) or "land" (DO_LAND_START, NAV_LOITER_TO_ALT of
-      radius rho tangent to the final approach, NAV_LAND at home on
-      ``land_heading_rad`` (None: the take-off heading)).
+      radius rho tangent to the final approach -- ``land_approach_m`` long, None:
+      a ``LAND_GLIDE_SLOPE_DEG`` (4 deg) descent from ``land_approach_alt_m`` --, NAV_LAND at
+      home on ``land_heading_rad`` (None: the take-off heading)).
     * ``home``: planned home (None: the first target, 0 m AMSL; ArduPilot replaces
       item 0 with its own home anyway). "land" needs a real home.
     """
@@ -331,7 +337,8 @@ def build(waypoints, frame, vehicle, options: MissionOptions | None = None, *,
     else:  # land at home on the approach heading
         h_land = h_tk if opts.land_heading_rad is None else float(opts.land_heading_rad)
         app_alt = float(opts.land_approach_alt_m)
-        app = 10.0 * app_alt if opts.land_approach_m is None else float(opts.land_approach_m)
+        app = (app_alt / math.tan(math.radians(LAND_GLIDE_SLOPE_DEG)) if opts.land_approach_m is None
+               else float(opts.land_approach_m))
         if not (math.isfinite(app) and app > 0):
             raise InputError(f"landing approach must be a finite number > 0 m, got {opts.land_approach_m}")
         touch = np.array([hx, hy])

@@ -71,7 +71,7 @@ def run(args) -> int:
     import numba
     import numpy as np
 
-    from ..dubins import length_matrices, shortest_length, shortest_path
+    from ..dubins import length_matrices, set_threads, shortest_length, shortest_path, threads as n_threads
 
     if args.repeat < 1:
         from ..errors import InputError
@@ -80,7 +80,7 @@ def run(args) -> int:
         from ..errors import InputError
         raise InputError(f"--k values must be >= 1, got {args.k}")
     rho = 50.0
-    threads = numba.get_num_threads()
+    threads = n_threads()
     t0 = time.perf_counter()
     shortest_path((0, 0, 0), (1, 2, 3), 1.0)
     shortest_length(np.zeros((2, 3)), np.ones((2, 3)), 1.0)
@@ -90,20 +90,20 @@ def run(args) -> int:
     warm_s = time.perf_counter() - t0
 
     rows = []
-    print(f"uavmission bench dubins   (numba threads: {threads}; first calls incl. JIT/cache load: {warm_s:.2f} s)")
+    print(f"uavmission bench dubins   (threads: {threads}; first calls incl. JIT/cache load: {warm_s:.2f} s)")
     print("ns per path, wall clock on all threads / on one thread / CPU time of that one thread")
     print(f"{'k':>5} {'far all':>9} {'far 1':>7} {'far cpu':>8} {'close all':>10} {'close 1':>8} {'close cpu':>10}")
     for k in args.k:
         far = _grid_ns(FAR, k, rho, args.repeat)
         close = _grid_ns(CLOSE, k, rho, args.repeat)
-        numba.set_num_threads(1)
+        set_threads(1)
         try:
             far1 = _grid_ns(FAR, k, rho, args.repeat)
             close1 = _grid_ns(CLOSE, k, rho, args.repeat)
             farc = _grid_ns(FAR, k, rho, args.repeat, clock=time.thread_time)
             closec = _grid_ns(CLOSE, k, rho, args.repeat, clock=time.thread_time)
         finally:
-            numba.set_num_threads(threads)
+            set_threads(None)
         rows.append(dict(k=k, far_ns=far, far_1thread_ns=far1, far_1thread_cpu_ns=farc,
                          close_ns=close, close_1thread_ns=close1, close_1thread_cpu_ns=closec))
         print(f"{k:>5} {far:>9.1f} {far1:>7.1f} {farc:>8.1f} {close:>10.1f} {close1:>8.1f} {closec:>10.1f}")

@@ -1,5 +1,6 @@
 # API stable: shortest_length, shortest_path, DubinsPath, Segment, word_length,
-# length_matrix, length_matrices, WORDS (signatures below will not change).
+# length_matrix, length_matrices, WORDS, threads, set_threads (signatures below
+# will not change).
 """Dubins geometry: shortest curvature-bounded paths between two poses.
 
 Conventions: metres, x east, y north, headings in radians counter-clockwise from
@@ -13,6 +14,7 @@ east; a pose is (x, y, heading_rad); ``rho`` is the minimum turn radius (m).
         with each heading in headings1 (the batched numba kernel)
     length_matrices(points, headings, rho) -> (n-1, k, k)
         the same for every consecutive pair points[e] -> points[e+1], one call
+    threads() / set_threads(n)                    threads the batched kernels use
 
 Degenerate cases: identical poses give length 0 (not a loop); a goal on the
 start's turning circle is a single arc; no path carries a spurious 2 pi rho loop
@@ -40,7 +42,7 @@ __all__ = ["shortest_length", "shortest_path", "word_length", "length_matrix", "
 
 #: batched kernels use one more thread per this many paths (below it, handing
 #: work to a thread costs more than it saves)
-PARALLEL_MIN_PATHS = 128 * 128
+PARALLEL_MIN_PATHS = 8192
 
 
 def _check_rho(rho) -> float:
@@ -178,7 +180,8 @@ def length_matrix(p0, p1, headings0, headings1, rho: float) -> np.ndarray:
 def length_matrices(points, headings, rho: float) -> np.ndarray:
     """(n-1, k, k): ``length_matrix(points[e], points[e+1], headings, headings, rho)`` for all e.
 
-    One parallel call for a whole tour's consecutive pairs (the planners' inner loop).
+    One call for a whole tour's consecutive pairs (the planners' inner loop), rows
+    split over ``threads()`` threads.
     """
     r = _check_rho(rho)
     pts = np.asarray(points, dtype=float)
@@ -229,20 +232,23 @@ def set_threads(n: int | None) -> None:
     _threads = None if n is None else int(n)
 
 
+_pool_workers = 0
+
+
 def _get_pool(workers: int) -> ThreadPoolExecutor:
-    global _pool
+    global _pool, _pool_workers
     with _pool_lock:
-        if _pool is None or _pool._max_workers < workers:  # noqa: SLF001
-            old, _pool = _pool, ThreadPoolExecutor(max_workers=workers,
-                                                   thread_name_prefix="uavmission-dubins")
+        if _pool is None or _pool_workers < workers:
+            old, _pool, _pool_workers = _pool, ThreadPoolExecutor(
+                max_workers=workers, thread_name_prefix="uavmission-dubins"), workers
             if old is not None:
                 old.shutdown(wait=False)
         return _pool
 
 
 def _after_fork_in_child() -> None:
-    global _pool
-    _pool = None  # its threads do not exist in the child
+    global _pool, _pool_workers
+    _pool, _pool_workers = None, 0  # its threads do not exist in the child
 
 
 if hasattr(os, "register_at_fork"):

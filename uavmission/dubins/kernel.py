@@ -27,11 +27,15 @@ Arc angles within ANGLE_SNAP of 2 pi are snapped to 0 (a near-full turn returns
 to the same pose, so dropping it is exact up to ANGLE_SNAP * rho).
 
 Speed: the helpers are branch-free (selects only) and call no libm function
-except sqrt: ``_atan2`` is a polynomial evaluation (error < 1e-15 rad), so LLVM
-vectorises the grid kernels' inner loop over the goal headings; sin/cos are
-computed once per row and per column. ``error_model="numpy"`` removes Python's
-division-by-zero checks; no fastmath (no reassociation), so results are the same
-bit for bit in every kernel.
+except sqrt: ``_atan2`` and ``_sincos_poly`` are polynomial evaluations (errors
+< 1e-15 rad / ~2e-16), so LLVM vectorises the grid kernels' inner loop over the
+goal headings; sin/cos are computed once per row and per column. The hot
+functions are inlined at numba-IR level (``_HOT``; LLVM alone does not inline them
+into the loops), the small leaves by LLVM. ``error_model="numpy"`` removes
+Python's division-by-zero checks; no fastmath (no reassociation, no contraction),
+so every kernel gives the same result bit for bit. The batched kernels take a
+row range and release the GIL; ``uavmission.dubins`` splits big batches over
+threads.
 """
 
 from __future__ import annotations
@@ -97,12 +101,13 @@ _TWO_OVER_PI = 0.6366197723675814
 SINCOS_POLY_MAX = 1.0e5
 
 _OPTS = dict(cache=True, error_model="numpy")
-_INLINE = dict(cache=True, error_model="numpy")
+#: small leaves: LLVM inlines them where they are used
+_LEAF = dict(cache=True, error_model="numpy")
 #: numba-IR inlining (slow to compile): only the hot loops' entry points
 _HOT = dict(cache=True, error_model="numpy", inline="always")
 
 
-@njit(**_INLINE)
+@njit(**_LEAF)
 def _atan2(y, x):
     """atan2(y, x) in [-pi, pi], branch-free (vectorisable), |error| < 1e-15; atan2(0, 0) = 0."""
     ax = abs(x)
@@ -132,7 +137,7 @@ def _atan2(y, x):
     return -a if y < 0.0 else a
 
 
-@njit(**_INLINE)
+@njit(**_LEAF)
 def _sincos_poly(x):
     """(sin x, cos x) for |x| <= SINCOS_POLY_MAX, branch-free (vectorisable), error ~2e-16."""
     k = np.rint(x * _TWO_OVER_PI)
@@ -158,14 +163,14 @@ def _sincos_poly(x):
     return sn, cs
 
 
-@njit(**_INLINE)
+@njit(**_LEAF)
 def _mod2pi(x):
     """x mod 2 pi in [0, 2 pi), values within ANGLE_SNAP of 2 pi snapped to 0."""
     r = x - TWO_PI * np.floor(x / TWO_PI)
     return 0.0 if (r >= TWO_PI - ANGLE_SNAP) | (r < 0.0) else r
 
 
-@njit(**_INLINE)
+@njit(**_LEAF)
 def _sweep_contains(c0, s0, c1, s1, delta, vx, vy):
     """Does the direction of v lie on the CCW arc from h0 spanning delta (to h1)?
 
@@ -185,7 +190,7 @@ def _sweep_contains(c0, s0, c1, s1, delta, vx, vy):
     return big_ok if delta > PI else small_ok
 
 
-@njit(**_INLINE)
+@njit(**_LEAF)
 def _tangent_sqrt(x):
     """sqrt(x) for a tangency margin x (|v|^2 - 4 or 16 - |v|^2), 0 below TANGENT_TOL.
 
@@ -198,22 +203,22 @@ def _tangent_sqrt(x):
 
 # --- the six words: lengths (branch-free) --------------------------------------------------
 
-@njit(**_INLINE)
+@njit(**_LEAF)
 def _lsl_v(dx, dy, s0, c0, s1, c1):
     return dx + s0 - s1, dy - c0 + c1
 
 
-@njit(**_INLINE)
+@njit(**_LEAF)
 def _rsr_v(dx, dy, s0, c0, s1, c1):
     return dx - s0 + s1, dy + c0 - c1
 
 
-@njit(**_INLINE)
+@njit(**_LEAF)
 def _lsr_v(dx, dy, s0, c0, s1, c1):
     return dx + s0 + s1, dy - c0 - c1
 
 
-@njit(**_INLINE)
+@njit(**_LEAF)
 def _rsl_v(dx, dy, s0, c0, s1, c1):
     return dx - s0 - s1, dy + c0 + c1
 
@@ -279,13 +284,13 @@ def _lrl_tpq(dx, dy, h0, h1, s0, c0, s1, c1):
     return d2 <= 16.0 + 8.0 * DIST_TOL, t, p, q
 
 
-@njit(**_INLINE)
+@njit(**_LEAF)
 def _len_of(r):
     ok, t, p, q = r
     return t + p + q if ok else INF
 
 
-@njit(**_INLINE)
+@njit(**_LEAF)
 def _word_len(w, dx, dy, h0, h1, s0, c0, s1, c1):
     """Length of word ``w`` (index into WORDS), inf if infeasible."""
     if w == 0:
@@ -319,7 +324,7 @@ def _shortest_all(dx, dy, h0, h1, s0, c0, s1, c1):
 
 # --- path construction: arcs of one word ----------------------------------------------------
 
-@njit(**_INLINE)
+@njit(**_LEAF)
 def _clamp_arc(t, delta):
     """Split of an arc sum delta at t, t taken into [0, delta] (inside-sweep case)."""
     if t > delta:

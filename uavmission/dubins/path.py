@@ -144,7 +144,9 @@ class DubinsPath:
         """Poses (m, 3) spaced evenly by at most ``step_m`` metres along the path.
 
         The first row is ``q0`` and the last ``q1``, exactly as given (m >= 2;
-        m == 1 only when the path has zero length).
+        m == 1 only when the path has zero length). Headings in between are
+        continuous from ``q0``'s; ``q1``'s heading may differ from the continued
+        one by a multiple of 2 pi.
         """
         step_m = float(step_m)
         if not (math.isfinite(step_m) and step_m > 0):

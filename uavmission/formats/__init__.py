@@ -206,6 +206,21 @@ def coord_to_int(value: float, frame: int) -> int | None:
     return int(round(scaled))
 
 
+def latlon_range_problems(x: int, y: int, frame: int) -> list[tuple[str, str]]:
+    """``(code, message)`` for a global-frame position outside the globe (|lat| > 90, |lon| > 180).
+
+    The value is kept (the item is what the file says); the caller adds the place in the file.
+    """
+    if frame not in GLOBAL_FRAMES:
+        return []
+    out = []
+    if abs(x) > 900_000_000:
+        out.append(("lat-out-of-range", f"latitude {x / 1e7:g} is outside [-90, 90]"))
+    if abs(y) > 1_800_000_000:
+        out.append(("lon-out-of-range", f"longitude {y / 1e7:g} is outside [-180, 180]"))
+    return out
+
+
 def int_to_coord(x: int, frame: int):
     """The inverse of :func:`coord_to_int` (int for MAV_FRAME_MISSION, degrees otherwise)."""
     return int(x) if frame == mavlink.MAV_FRAME_MISSION else int(x) / 1e7

@@ -27,7 +27,7 @@ from ..errors import InputError
 from ..mavlink import command_name, mavlink
 from ..mission import FENCE, RALLY, Home, Mission, MissionItem
 from . import (FLOAT32_MAX, GLOBAL_FRAMES, _Problems, coord_to_int, int_to_coord, known_command,
-               known_frame, load_text)
+               known_frame, latlon_range_problems, load_text)
 
 GROUND_STATION = "uavmission"
 
@@ -291,6 +291,8 @@ class _PlanReader:
         x = self._coord(params[4], frame, f"{where} param5 (latitude)", seq)
         y = self._coord(params[5], frame, f"{where} param6 (longitude)", seq)
         z = self._param(params[6], f"{where} param7 (altitude)", seq)
+        for code, msg in latlon_range_problems(x, y, frame):
+            self.p.add(code, f"{where}: {msg}", item=seq)
         self._check_trio(d, frame, params[6], where, seq)
         return MissionItem(seq=seq, frame=frame, command=command, current=0, autocontinue=autocontinue,
                            param1=vals[0], param2=vals[1], param3=vals[2], param4=vals[3], x=x, y=y, z=z)

@@ -172,7 +172,9 @@ def mission_transfers(path: str | os.PathLike) -> list[MissionTransfer]:
     A transfer starts at a MISSION_COUNT and takes the MISSION_ITEM_INT /
     MISSION_ITEM messages the same sender addresses to the same receiver with
     the same mission type; it ends at the receiver's MISSION_ACK (any result),
-    at a new MISSION_COUNT between the same pair, or at the end of the log.
+    at a new MISSION_COUNT between the same pair once items have flowed (a
+    COUNT resent before the first item belongs to the same transfer), or at the
+    end of the log.
     Logs that hold only one direction (no requests) still yield the items.
     """
     vehicles: set[tuple[int, int]] = set()
@@ -201,6 +203,9 @@ def mission_transfers(path: str | os.PathLike) -> list[MissionTransfer]:
         if mtype_name == "MISSION_COUNT":
             k = key_for(src[0], msg.target_system, mission_type)
             if k in open_:
+                prev = open_[k]
+                if prev.count == int(msg.count) and not prev.items:
+                    continue  # MISSION_COUNT resent before the first item: the same transfer
                 done.append((open_.pop(k), None))
             open_[k] = _Open(src, (msg.target_system, msg.target_component), mission_type, int(msg.count), t_us)
         elif mtype_name in ("MISSION_ITEM_INT", "MISSION_ITEM"):

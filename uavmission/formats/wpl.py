@@ -32,7 +32,7 @@ from ..errors import InputError
 from ..mavlink import mavlink
 from ..mission import FENCE, MISSION, RALLY, Home, Mission, MissionItem
 from . import (FENCE_COMMANDS, FLOAT32_MAX, RALLY_COMMANDS, _Problems, coord_to_int, int_to_coord,
-               known_command, known_frame, load_text)
+               known_command, known_frame, latlon_range_problems, load_text)
 
 HEADER_110 = "QGC WPL 110"
 HEADER_120 = "QGC WPL 120"
@@ -275,6 +275,8 @@ def _item(fields: list[str], lineno: int, index: int, p: _Problems) -> MissionIt
                   item=index, line=lineno)
             c = 0
         xy.append(c)
+    for code, msg in latlon_range_problems(xy[0], xy[1], frame):
+        p.add(code, f"{where}: {msg}", item=index, line=lineno)
     return MissionItem(seq=seq, frame=frame, command=command, current=current, autocontinue=autocontinue,
                        param1=params[0], param2=params[1], param3=params[2], param4=params[3],
                        x=xy[0], y=xy[1], z=z)

@@ -384,38 +384,48 @@ class MissionClient:
                         f"{attempts} attempt{'s' if attempts > 1 else ''}: {last}")
 
     def _download_once(self, mission_type: int) -> list[MissionItem]:
+        """One download, stop-and-wait: request the next item when the previous one arrived.
+
+        MAVSDK's vehicle answers a request only for seq <= its position (and an
+        answer moves its position to seq + 1), gives up after 5 re-requests of
+        one item, and drops requests that arrive in a burst -- so one request
+        in flight, one copy, resent every RTO. If it stays silent twice, the
+        previous item is asked for first (a late duplicate request may have set
+        it back by one).
+        """
         opt = self.opt
         what = f"{MISSION_TYPE_NAMES.get(mission_type, mission_type)} download"
         list_msg = mavlink.MAVLink_mission_request_list_message(self.ts, self.tc, mission_type)
-        self._send_n(list_msg, 1)
+        self.link.send(list_msg)
         now = self.link.clock()
         last_heard, silent = now, 0
         next_timer = now + opt.item_timeout_s
         count = None
         got: dict[int, MissionItem] = {}
-        walk = 0  # next seq to ask for: a sequential vehicle (MAVSDK) answers only seq <= its position
+        walk = 0  # the next seq to ask for
         rto = self._rto_download = getattr(self, "_rto_download", None) or _Rto(opt.item_timeout_s)
         asked = {"seq": None, "t": 0.0, "again": False}
 
-        def request_next():
-            nonlocal walk
-            while walk < count and walk in got and walk_skip:
-                walk += 1
-            seq = walk if walk < count else next(s for s in range(count) if s not in got)
-            # one copy only: MAVSDK's vehicle gives up a download after 5 requests for one item
+        def request(seq: int) -> None:
             self.link.send(mavlink.MAVLink_mission_request_int_message(self.ts, self.tc, seq, mission_type))
             if asked["seq"] == seq:
                 asked["again"] = True
             else:
                 asked.update(seq=seq, t=self.link.clock(), again=False)
 
-        walk_skip = True
+        def request_next() -> None:
+            nonlocal walk
+            while walk < count and walk in got and walk_skip[0]:
+                walk += 1
+            request(walk if walk < count else next(q for q in range(count) if q not in got))
+
+        walk_skip = [True]  # False while re-walking from 0 after the vehicle restarted its side
 
         def finish():
             ack = mavlink.MAVLink_mission_ack_message(self.ts, self.tc, mavlink.MAV_MISSION_ACCEPTED, mission_type)
             self._send_n(ack, opt.copies)
             self._report_progress("download", count, count)
-            return [got[s] for s in range(count)]
+            return [got[q] for q in range(count)]
 
         while True:
             now = self.link.clock()
@@ -434,18 +444,18 @@ class MissionClient:
                     if count is None or msg.count != count:
                         count = int(msg.count)
                         got.clear()
-                        walk, walk_skip = 0, True
+                        walk, walk_skip[0] = 0, True
                         silent, last_heard = 0, now
                         if count == 0:
                             return finish()
                         request_next()
-                        next_timer = now + opt.item_timeout_s
+                        next_timer = now + rto.rto
                     elif got:
                         # a new COUNT mid-transfer: the vehicle restarted its side (a duplicated or
-                        # resent REQUEST_LIST); walk again from 0 -- it answers nothing beyond
-                        walk, walk_skip = 0, False
+                        # resent REQUEST_LIST) and answers nothing beyond its position: walk from 0
+                        walk, walk_skip[0] = 0, False
                         request_next()
-                        next_timer = now + opt.item_timeout_s
+                        next_timer = now + rto.rto
                 elif mtype in ("MISSION_ITEM_INT", "MISSION_ITEM") and count is not None:
                     if 0 <= msg.seq < count:
                         fresh = msg.seq not in got
@@ -458,10 +468,10 @@ class MissionClient:
                             return finish()
                         if msg.seq >= walk:
                             walk = msg.seq + 1
-                            if fresh or not walk_skip:
+                            if fresh or not walk_skip[0]:
                                 silent, last_heard = 0, now
                             if walk >= count or walk in got:
-                                walk_skip = True
+                                walk_skip[0] = True
                             request_next()
                             next_timer = now + rto.rto
                 elif mtype == "MISSION_ACK" and msg.type != mavlink.MAV_MISSION_ACCEPTED:
@@ -472,19 +482,16 @@ class MissionClient:
                     continue
             silent += 1
             if silent > opt.retries and now - last_heard >= opt.timeout_s:
-                where = "MISSION_COUNT" if count is None else f"item {min(s for s in range(count) if s not in got)}"
+                where = "MISSION_COUNT" if count is None else f"item {min(q for q in range(count) if q not in got)}"
                 raise _AttemptFailed(f"no {where} from the vehicle ({now - last_heard:.1f} s)", False)
             if count is None:
-                self._send_n(list_msg, 1)
+                self.link.send(list_msg)
+                next_timer = now + opt.item_timeout_s
             else:
                 if 0 < walk < count and silent >= 2:
-                    # a late duplicate of an earlier request can set a sequential vehicle
-                    # (MAVSDK) back by one, after which it ignores the request for `walk`:
-                    # asking for the previous item first puts it back in step
-                    self._send_n(mavlink.MAVLink_mission_request_int_message(self.ts, self.tc, walk - 1,
-                                                                             mission_type), 1)
+                    request(walk - 1)
                 request_next()
-            next_timer = now + (rto.rto if count else opt.item_timeout_s)
+                next_timer = now + rto.rto
 
     # -- clear
     def clear(self, mission_type: int = ALL_TYPES) -> None:

@@ -19,8 +19,11 @@ Two numbers are computed and returned together:
   known (forward + backward pass); intervals whose value is >= the target
   ``length / (1 + gap)`` are dropped for good (their value is remembered as a floor:
   the certified bound is min(floor, current relaxed optimum)), the intervals on the
-  relaxed optimum's path and its near-ties are halved, and the graph is solved again
-  -- until ``length / bound <= 1 + gap`` or the time budget is spent.
+  relaxed optimum's path are cut between the headings its two legs use there (the
+  relaxation's slack) and the intervals holding the tour's headings are halved, and
+  the graph is solved again -- until ``length / bound <= 1 + gap`` or the time budget
+  is spent. The surviving intervals in turn seed the tour (a DP over their ends and
+  middles), which is what finds the right basin on close-spaced instances.
 
 ``Tour.lower_bound`` is exactly what was proved and ``Tour.gap`` follows from it;
 nothing is claimed beyond it. Constraints (start pose, start / end heading, closed
@@ -423,6 +426,8 @@ def plan_optimal(points, rho, gap=1e-3, time_budget_s=10.0, lower_bound=True, in
     t_ub = time.perf_counter() - t0
 
     stats = {"ub_grid": k, "ub_seeds": seeds, "ub_time_s": t_ub, "approx_length": approx_length}
+    if progress is not None:
+        progress(0.0, f"tour {ub:.1f} m from a {k}-heading DP and refinement ({t_ub:.2f} s)")
     lb = None
     if lower_bound:
         lb, th, ub, lstats = _certify(prob, th, ub, gap, intervals, deadline, progress)

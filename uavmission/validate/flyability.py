@@ -249,6 +249,69 @@ def _arc_radii(c: _Chain) -> np.ndarray:
     return r_arc
 
 
+def loiter_radius(it: MissionItem) -> float:
+    """Signed orbit radius of a loiter item (m, + clockwise, - counter-clockwise; 0: the firmware's)."""
+    r = it.param2 if it.command == M.MAV_CMD_NAV_LOITER_TO_ALT else it.param3
+    return float(r) if math.isfinite(r) else 0.0
+
+
+def _orbit_tangent(centre: np.ndarray, r: float, ccw: float, p: np.ndarray, entering: bool) -> np.ndarray | None:
+    """Where a straight leg from (entering) or to (leaving) ``p`` meets the orbit tangentially.
+
+    The orbit is the circle of radius ``r`` round ``centre`` flown counter-clockwise
+    (``ccw`` = +1) or clockwise (-1). On the circle (within the arc fit tolerance)
+    the leg is the orbit's own tangent at ``p``, r long; inside it: None (no tangent).
+    """
+    rel = p - centre
+    d = float(np.hypot(*rel))
+    tol = max(ARC_FIT_M, r * RADIUS_TOL)
+
+    def vel(q):  # direction of travel on the orbit at q
+        v = q - centre
+        return ccw * np.array([-v[1], v[0]]) / r
+
+    if abs(d - r) <= tol:
+        return p + (r if entering else -r) * vel(p)
+    if d < r:
+        return None
+    alpha = math.acos(r / d)
+    base = math.atan2(rel[1], rel[0])
+    for a in (base + alpha, base - alpha):
+        t = centre + r * np.array([math.cos(a), math.sin(a)])
+        leg = (t - p) if entering else (p - t)
+        if float(np.dot(leg, vel(t))) > 0:
+            return t
+    return None  # pragma: no cover - one of the two tangents always matches
+
+
+def _orbit_points(items: list[MissionItem], pts: np.ndarray) -> tuple[list[MissionItem], np.ndarray]:
+    """Loiters are flown as orbits of their radius round their position, not as points:
+    the leg into a loiter ends where it meets the orbit tangentially, the leg out of it
+    starts where it leaves tangentially. Each loiter item with a known radius becomes its
+    entry and exit points (both free), so the turns before and after it are judged
+    against the legs really flown, not against legs to the orbit's centre."""
+    out_items: list[MissionItem] = []
+    out_pts: list[np.ndarray] = []
+    k = len(items)
+    for j, it in enumerate(items):
+        r = loiter_radius(it) if it.command in LOITERS else 0.0
+        if r == 0.0:
+            out_items.append(it)
+            out_pts.append(pts[j])
+            continue
+        ccw = -1.0 if r > 0 else 1.0
+        ends = []
+        if j > 0:
+            ends.append(_orbit_tangent(pts[j], abs(r), ccw, pts[j - 1], True))
+        if j < k - 1:
+            ends.append(_orbit_tangent(pts[j], abs(r), ccw, pts[j + 1], False))
+        ends = [e for e in ends if e is not None] or [pts[j]]
+        for e in ends:
+            out_items.append(it)
+            out_pts.append(e)
+    return out_items, np.array(out_pts, dtype=float).reshape(-1, 2)
+
+
 def check_flyability(mission: Mission, rho_m: float | None, *, max_gradient: float | None = None,
                      min_alt_m: float | None = None, max_alt_m: float | None = None,
                      acceptance_must_be_reached: bool = False) -> tuple[list[Finding], list[Turn]]:
@@ -277,7 +340,7 @@ def check_flyability(mission: Mission, rho_m: float | None, *, max_gradient: flo
         merged = [chain_items[j] for j in keep]
         if len(merged) < 2:
             continue
-        pts = pts_all[keep]
+        merged, pts = _orbit_points(merged, pts_all[keep])
         c = _chain_geometry(merged, pts)
         if rho_m is not None:
             f_t, t_t = _turn_checks(c, float(rho_m), acceptance_must_be_reached)
@@ -378,8 +441,8 @@ def _loiter_checks(mission: Mission, rho: float) -> list[Finding]:
     for it in mission_items(mission):
         if it.command not in LOITERS:
             continue
-        r = it.param2 if it.command == M.MAV_CMD_NAV_LOITER_TO_ALT else it.param3
-        if not math.isfinite(r) or r == 0:
+        r = loiter_radius(it)
+        if r == 0:
             continue
         if abs(r) < rho * (1.0 - RADIUS_TOL):
             f.append(error(it.seq, "loiter-radius", f"{_name(it.command)} radius {abs(r):.0f} m is tighter than "
