@@ -29,7 +29,6 @@ def check_path(path: DubinsPath, q0, q1, rho, tol=2e-6):
     """The path flown by dense integration ends at q1, and never turns tighter than rho."""
     assert path.word in WORDS
     assert np.all(path.segment_lengths >= 0)
-    assert path.word[1] != "S" or True
     end, trace = integrate(q0, path.word, path.segment_lengths, rho, steps_per_rho=1000)
     assert pose_error(end, q1) < tol * max(rho, 1.0), (path, end)
     # curvature of the sampled path: circumcircles of consecutive sample triples
@@ -387,3 +386,59 @@ def test_kernel_sincos_and_atan2_against_libm():
     xx = np.concatenate([[1.0, -1.0, 0.0, 0.0, 0.0, 1.0, -1.0], rng.normal(size=3000) * 10.0 ** rng.integers(-8, 8, 3000)])
     got = np.array([K._atan2(a, b) for a, b in zip(y, xx)])
     assert np.max(np.abs(got - np.arctan2(y, xx))) <= 1e-15
+
+
+def test_one_implementation_bit_for_bit():
+    # the scalar, pairwise, grid and path kernels share the formulas: identical results
+    rng = np.random.default_rng(8)
+    q0, q1 = random_pairs(rng, 400, 1.7)
+    many = shortest_length(q0, q1, 1.7)
+    for a, b, L in zip(q0, q1, many):
+        ta, tb = tuple(a.tolist()), tuple(b.tolist())
+        assert float(shortest_length(ta, tb, 1.7)) == L
+        assert length_matrix(ta[:2], tb[:2], [ta[2]], [tb[2]], 1.7)[0, 0] == L
+        assert float(word_length(ta, tb, 1.7, shortest_path(ta, tb, 1.7).word)) == L
+
+
+def test_value_types_validate_and_clamp():
+    from uavmission.dubins import Segment
+    with pytest.raises(ValueError, match="kind"):
+        Segment("X", (0, 0, 0), 1.0, 1.0)
+    with pytest.raises(ValueError, match="word"):
+        DubinsPath((0, 0, 0), (1, 0, 0), 1.0, "LLL", (0, 1, 0))
+    path = shortest_path((0, 0, 0), (30, 40, 2.0), 10.0)
+    assert np.array_equal(path.pose_at(-5.0), path.q0)
+    assert np.array_equal(path.pose_at(path.length + 5.0), path.q1)
+    with pytest.raises(ValueError):
+        path.q0[0] = 1.0  # read-only
+    seg = Segment("R", (0.0, 0.0, 0.0), math.pi * 2.0, 2.0)  # a right half turn, radius 2
+    assert np.allclose(seg.end, (0.0, -4.0, -math.pi), atol=1e-12)
+    assert np.allclose(seg.centre, (0.0, -2.0)) and seg.turn_angle_rad == pytest.approx(-math.pi)
+    assert np.allclose(seg.pose_at(math.pi), (2.0, -2.0, -math.pi / 2), atol=1e-12)
+
+
+def test_numba_callable_entry_points():
+    from numba import njit
+    from uavmission.dubins import kernel as K
+
+    @njit
+    def lengths_via_unit(q0, q1, rho):
+        out = np.empty(q0.shape[0])
+        for i in range(q0.shape[0]):
+            s0, c0 = K.sincos1(q0[i, 2])
+            s1, c1 = K.sincos1(q1[i, 2])
+            out[i] = K.unit_length((q1[i, 0] - q0[i, 0]) / rho, (q1[i, 1] - q0[i, 1]) / rho,
+                                   q0[i, 2], q1[i, 2], s0, c0, s1, c1) * rho
+        return out
+
+    @njit
+    def lengths_via_pose(q0, q1, rho):
+        out = np.empty(q0.shape[0])
+        for i in range(q0.shape[0]):
+            out[i] = K.pose_length(q0[i, 0], q0[i, 1], q0[i, 2], q1[i, 0], q1[i, 1], q1[i, 2], rho)
+        return out
+
+    q0, q1 = random_pairs(np.random.default_rng(4), 300, 3.0)
+    ref = shortest_length(q0, q1, 3.0)
+    assert np.array_equal(lengths_via_pose(q0, q1, 3.0), ref)
+    assert np.array_equal(lengths_via_unit(q0, q1, 3.0), ref)

@@ -206,3 +206,41 @@ def test_mavsdk_script_bad_input_is_one_line(tmp_path, capsys):
     assert len(err) == 1 and "bad.plan" in err[0]
     assert main([str(PLAN), "--connect", "127.0.0.1:9"]) == 2
     assert "MAVSDK wants a URL" in capsys.readouterr().err
+
+
+def test_cli_plans_a_targets_file_and_uploads_it(vehicle, capsys):
+    from uavmission.formats.targets import read_targets
+    from uavmission.pipeline import plan_mission
+    targets = FIXTURES / "link" / "targets4.csv"
+    rc = cli_main(["upload", str(targets), "--connect", f"udpout:127.0.0.1:{vehicle.port}", "--radius", "80",
+                   "--method", "approx", "--verify", "--json"])
+    out = capsys.readouterr()
+    assert rc == 0, out.err
+    summary = json.loads(out.out)
+    assert summary["ok"] and summary["plan"]["targets"] == 4
+    planned = plan_mission(read_targets(str(targets)), radius_m=80, method="approx")
+    got = vehicle.wait_mission()
+    assert [held(g) for g in got] == [wire(it, i) for i, it in enumerate(planned.mission.items)]
+
+
+def test_cli_bad_input_one_line(tmp_path, capsys):
+    assert cli_main(["upload", str(tmp_path / "nope.plan"), "--connect", "udpout:127.0.0.1:9"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "nope.plan" in err[0]
+    bad = tmp_path / "bad.waypoints"
+    bad.write_text("QGC WPL 110\n0\t1\t0\t16\tx\n")
+    assert cli_main(["upload", str(bad), "--connect", "udpout:127.0.0.1:9"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "bad.waypoints" in err[0]
+    assert cli_main(["download", "--connect", "udpout:127.0.0.1:9", "-o", str(tmp_path / "x.csv")]) == 2
+    assert "-o" in capsys.readouterr().err
+
+
+def test_mavsdk_script_start_failure_is_one_line(vehicle, capsys):
+    # MAVSDK's in-process autopilot has no mission execution, so --start cannot succeed here:
+    # the upload itself must still have landed, and the failure be one clear line
+    from uavmission.link.mavsdk_upload import main
+    rc = main([str(PLAN), "--connect", f"udpout://127.0.0.1:{vehicle.port}", "--start"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 1 and len(err) == 1 and "uploaded but could not be started" in err[0]
+    assert len(vehicle.wait_mission()) == len(read_mission(str(PLAN)).items)

@@ -224,3 +224,20 @@ def test_silent_vehicle_fails_after_retries_never_claims_success():
         client.upload(up.items)
     counts = [m for _, m in vehicle.sent if m.get_type() == "MISSION_COUNT"]
     assert len(counts) >= 2 * 6  # resent every item timeout, per attempt
+
+
+def test_invalid_sequence_answers_to_lookahead_items_are_ignored():
+    # ArduPilot answers an item it did not ask for (our look-ahead copy) with MISSION_ACK
+    # INVALID_SEQUENCE and carries on; the client must carry on too
+    up, _ = transfers()
+    script = recorded()
+    upload_end = next(i for i, m in enumerate(script) if m.get_type() == "MISSION_ACK") + 1
+    noisy = []
+    for m in script[:upload_end]:
+        noisy.append(m)
+        if m.get_type() == "MISSION_REQUEST" and m.seq > 0:
+            noisy.append(vehicle_msg(mavlink.MAVLink_mission_ack_message(
+                255, 190, mavlink.MAV_MISSION_INVALID_SEQUENCE, 0)))
+    vehicle = ReplayVehicle(noisy)
+    rep = MissionClient(vehicle, 1, 1, TransferOptions(), firmware="ardupilot").upload(up.items)
+    assert vehicle.finished and rep.attempts == 1

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import struct
 
+import numpy as np
+
 import pytest
 
 from conftest import FIXTURES
@@ -89,3 +91,32 @@ def test_vtol_log_items_recovered():
 def test_missing_tlog_is_input_error(tmp_path):
     with pytest.raises(InputError, match="no such tlog"):
         list(read_tlog(tmp_path / "nope.tlog"))
+
+
+MAVSDK_CLEAN = FIXTURES / "link" / "mavsdk_upload_download.tlog"
+MAVSDK_LOSSY = FIXTURES / "link" / "mavsdk_lossy_upload.tlog"
+
+
+def _fields(items):
+    return [(it.seq, it.frame, it.command, it.x, it.y, float(np.float32(it.z)), float(np.float32(it.param2)))
+            for it in items]
+
+
+def test_mavsdk_recorded_exchange_recovered():
+    from uavmission.bench.link import survey_items
+    ups = [t for t in mission_transfers(MAVSDK_CLEAN)]
+    assert [(t.direction, t.count, t.complete) for t in ups] == [("upload", 12, True), ("download", 12, True)]
+    assert ups[0].vehicle == (1, 1) and ups[1].vehicle == (1, 1)
+    assert _fields(ups[0].items) == _fields(survey_items(12)) == _fields(ups[1].items)
+    assert _fields(last_complete_mission(MAVSDK_CLEAN).items) == _fields(survey_items(12))
+
+
+def test_mavsdk_lossy_exchange_recovered():
+    from uavmission.bench.link import survey_items
+    ts = mission_transfers(MAVSDK_LOSSY)
+    uploads = [t for t in ts if t.direction == "upload"]
+    assert uploads and all(t.count == 20 for t in ts)
+    # every upload attempt that got all items carried exactly the mission
+    assert any(t.all_items_seen for t in uploads)
+    assert all(_fields(t.items) == _fields(survey_items(20))[:len(t.items)] for t in uploads if t.all_items_seen)
+    assert _fields(last_complete_mission(MAVSDK_LOSSY).items) == _fields(survey_items(20))

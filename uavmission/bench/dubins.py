@@ -79,6 +79,11 @@ def run(args) -> int:
     if any(k < 1 for k in args.k):
         from ..errors import InputError
         raise InputError(f"--k values must be >= 1, got {args.k}")
+    if args.json:
+        folder = os.path.dirname(os.path.abspath(args.json))
+        if not os.path.isdir(folder):
+            from ..errors import InputError
+            raise InputError(f"{args.json}: output folder {folder} does not exist")
     rho = 50.0
     threads = n_threads()
     t0 = time.perf_counter()

@@ -78,6 +78,10 @@ def _poses(name: str, q) -> np.ndarray:
 
 def _pair_call(q0, q1, rho, word: int) -> np.ndarray:
     r = _check_rho(rho)
+    if word < 0 and not isinstance(q0, np.ndarray) and not isinstance(q1, np.ndarray):
+        a, b = _pose3(q0), _pose3(q1)
+        if a is not None and b is not None:  # one pair of plain tuples: the scalar kernel
+            return np.array(_k.pose_length(a[0], a[1], a[2], b[0], b[1], b[2], r))
     a = _poses("q0", q0)
     b = _poses("q1", q1)
     try:
@@ -170,6 +174,8 @@ def length_matrix(p0, p1, headings0, headings1, rho: float) -> np.ndarray:
     x1, y1 = _point("p1", p1)
     h0 = _headings("headings0", headings0)
     h1 = _headings("headings1", headings1)
+    if h0.size * h1.size < 2 * PARALLEL_MIN_PATHS or threads() < 2:
+        return _k.grid_lengths(x1 - x0, y1 - y0, h0, h1, r)
     out = np.empty((h0.size, h1.size))
     s0, c0 = _k.sincos(h0)
     s1, c1 = _k.sincos(h1)
@@ -218,10 +224,17 @@ def _default_threads() -> int:
         return max(os.cpu_count() or 1, 1)
 
 
+_default: list[int] = []  # cached _default_threads()
+
+
 def threads() -> int:
     """Threads the batched kernels use (default: the CPUs this process may run on,
     or ``UAVMISSION_THREADS``)."""
-    return _threads if _threads is not None else _default_threads()
+    if _threads is not None:
+        return _threads
+    if not _default:
+        _default.append(_default_threads())
+    return _default[0]
 
 
 def set_threads(n: int | None) -> None:
@@ -249,6 +262,7 @@ def _get_pool(workers: int) -> ThreadPoolExecutor:
 def _after_fork_in_child() -> None:
     global _pool, _pool_workers
     _pool, _pool_workers = None, 0  # its threads do not exist in the child
+    _default.clear()  # the child may run on other CPUs
 
 
 if hasattr(os, "register_at_fork"):

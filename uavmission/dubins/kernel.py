@@ -36,6 +36,12 @@ Python's division-by-zero checks; no fastmath (no reassociation, no contraction)
 so every kernel gives the same result bit for bit. The batched kernels take a
 row range and release the GIL; ``uavmission.dubins`` splits big batches over
 threads.
+
+For other packages' numba code (one implementation, no copies of the formulas):
+``pose_length(x0, y0, h0, x1, y1, h1, rho)`` (metres, the same value as
+``shortest_length`` bit for bit), ``unit_length(dx, dy, h0, h1, s0, c0, s1, c1)``
+(normalised, for loops that hoist sin/cos; inlined into the caller) and
+``sincos1(h)``.
 """
 
 from __future__ import annotations
@@ -390,7 +396,6 @@ def pair_lengths(x0, y0, h0, x1, y1, h1, rho):
     """
     n = x0.shape[0]
     out = np.empty(n)
-    inv = 1.0 / rho
     dx = np.empty(_BLOCK)
     dy = np.empty(_BLOCK)
     for b0 in range(0, n, _BLOCK):
@@ -398,8 +403,8 @@ def pair_lengths(x0, y0, h0, x1, y1, h1, rho):
         s0, c0 = _sincos(h0[b0:b0 + m])
         s1, c1 = _sincos(h1[b0:b0 + m])
         for i in range(m):
-            dx[i] = (x1[b0 + i] - x0[b0 + i]) * inv
-            dy[i] = (y1[b0 + i] - y0[b0 + i]) * inv
+            dx[i] = (x1[b0 + i] - x0[b0 + i]) / rho
+            dy[i] = (y1[b0 + i] - y0[b0 + i]) / rho
         for i in range(m):
             out[b0 + i] = _shortest_csc(dx[i], dy[i], h0[b0 + i], h1[b0 + i], s0[i], c0[i], s1[i], c1[i]) * rho
         for i in range(m):
@@ -409,16 +414,45 @@ def pair_lengths(x0, y0, h0, x1, y1, h1, rho):
     return out
 
 
+# --- numba-callable entry points (for other packages' njit code) -----------------------------
+
+@njit(**_HOT)
+def unit_length(dx, dy, h0, h1, s0, c0, s1, c1):
+    """Shortest length in units of rho from (0, 0, h0) to (dx, dy, h1) (dx, dy in rho;
+    s*/c* = sin/cos of the headings). Callable from other ``@njit`` code, inlined there."""
+    if dx * dx + dy * dy < 16.0:
+        return _shortest_all(dx, dy, h0, h1, s0, c0, s1, c1)
+    return _shortest_csc(dx, dy, h0, h1, s0, c0, s1, c1)
+
+
+@njit(nogil=True, **_OPTS)
+def pose_length(x0, y0, h0, x1, y1, h1, rho):
+    """Shortest length (m) from pose (x0, y0, h0) to (x1, y1, h1); the same value as
+    ``shortest_length``, bit for bit. Callable from other ``@njit`` code."""
+    dx = (x1 - x0) / rho
+    dy = (y1 - y0) / rho
+    s0, c0 = _sincos1(h0)
+    s1, c1 = _sincos1(h1)
+    if dx * dx + dy * dy < 16.0:
+        return _shortest_all(dx, dy, h0, h1, s0, c0, s1, c1) * rho
+    return _shortest_csc(dx, dy, h0, h1, s0, c0, s1, c1) * rho
+
+
+@njit(**_LEAF)
+def sincos1(h):
+    """(sin h, cos h) exactly as the kernels compute them (use with ``unit_length``)."""
+    return _sincos1(h)
+
+
 @njit(nogil=True, **_OPTS)
 def pair_word_lengths(x0, y0, h0, x1, y1, h1, rho, word):
     """Lengths (m) of word ``word`` (index into WORDS) for 1-d arrays of pose pairs."""
     n = x0.shape[0]
     out = np.empty(n)
-    inv = 1.0 / rho
     s0, c0 = _sincos(h0)
     s1, c1 = _sincos(h1)
     for i in range(n):
-        out[i] = _word_len(word, (x1[i] - x0[i]) * inv, (y1[i] - y0[i]) * inv, h0[i], h1[i],
+        out[i] = _word_len(word, (x1[i] - x0[i]) / rho, (y1[i] - y0[i]) / rho, h0[i], h1[i],
                            s0[i], c0[i], s1[i], c1[i]) * rho
     return out
 
@@ -491,6 +525,17 @@ def _sincos1(h):
 def sincos(h):
     """(sin h, cos h) arrays for a 1-d array of headings (the kernels' own sin/cos)."""
     return _sincos(h)
+
+
+@njit(nogil=True, **_OPTS)
+def grid_lengths(dx, dy, h0, h1, rho):
+    """(k0, k1) shortest lengths (m) from (0, 0, h0[i]) to (dx, dy, h1[j]), dx/dy in metres
+    (one thread, one call: the small-grid path)."""
+    out = np.empty((h0.shape[0], h1.shape[0]))
+    s0, c0 = _sincos(h0)
+    s1, c1 = _sincos(h1)
+    grid_rows(out, dx, dy, h0, s0, c0, h1, s1, c1, rho, 0, h0.shape[0])
+    return out
 
 
 @njit(nogil=True, **_OPTS)

@@ -9,6 +9,7 @@ URLs are what pymavlink takes (``udpin:0.0.0.0:14550``, ``udpout:host:port``,
 
 from __future__ import annotations
 
+import errno
 import hashlib
 import re
 import time
@@ -107,7 +108,7 @@ class Link:
         except OSError as exc:
             # a UDP link that has not heard from the vehicle yet cannot send; a
             # lost datagram is what the protocol's retries are for
-            if getattr(exc, "errno", None) not in (None, 111, 113, 101):
+            if getattr(exc, "errno", None) not in (None, errno.ECONNREFUSED, errno.EHOSTUNREACH, errno.ENETUNREACH):
                 raise LinkError(f"{self.url}: send failed: {exc}") from None
 
     def _heartbeat_if_due(self) -> None:

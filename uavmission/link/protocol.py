@@ -92,6 +92,7 @@ class TransferOptions:
     lookahead: int = 1             #: items after the requested one sent with it
     attempts: int = 3              #: whole transfers tried before giving up
     ready_timeout_s: float = 30.0  #: how long NO_SPACE before the first request is retried
+    request_gap_s: float = 0.002   #: pause before asking for the next item while downloading
 
     def __post_init__(self):
         if self.timeout_s <= 0 or self.item_timeout_s <= 0:
@@ -129,7 +130,7 @@ class _Rto:
     slow radio link it stays at the configured item timeout.
     """
 
-    def __init__(self, cap_s: float, min_s: float = 0.05):
+    def __init__(self, cap_s: float, min_s: float = 0.02):
         self.cap, self.min = cap_s, min(min_s, cap_s)
         self.srtt: float | None = None
         self.rttvar = 0.0
@@ -248,8 +249,8 @@ class MissionClient:
                     last_why = failed.why
                     report.notes.append(f"attempt {attempt}: {failed.why}")
                 # settle by download: does the vehicle hold our mission anyway?
-                try:
-                    held = self.download(mission_type, _settling=True)
+                try:  # one try while a restart is left (an upload is quicker than a download)
+                    held = self.download(mission_type, _settling=attempt < self.opt.attempts)
                 except LinkError as exc:
                     report.notes.append(f"attempt {attempt}: settling download failed: {exc}")
                     continue
@@ -472,6 +473,8 @@ class MissionClient:
                                 silent, last_heard = 0, now
                             if walk >= count or walk in got:
                                 walk_skip[0] = True
+                            if opt.request_gap_s > 0:
+                                time.sleep(opt.request_gap_s)
                             request_next()
                             next_timer = now + rto.rto
                 elif mtype == "MISSION_ACK" and msg.type != mavlink.MAV_MISSION_ACCEPTED:
@@ -561,6 +564,3 @@ def upload_mission(client: MissionClient, mission: Mission, *, verify: bool = Fa
     summary["duration_s"] = round(client.link.clock() - t0, 3)
     return summary
 
-
-def wait_ms(seconds: float) -> None:  # pragma: no cover - tiny helper for scripts
-    time.sleep(seconds)
