@@ -15,6 +15,7 @@ from uavmission.cli import main
 from uavmission.mavlink import mavlink as M
 
 from conftest import FIXTURES
+from test_formats_mavsdk import Importer  # MAVSDK MissionRaw importers, offline
 
 TARGETS = FIXTURES / "mission" / "sitl_flights_targets.csv"
 FAST = ["--method", "approx"]
@@ -38,28 +39,6 @@ def targets(tmp_path):
 
 def f32(v):
     return float(np.float32(v))
-
-
-class Importer:
-    """MAVSDK MissionRaw importers on an offline System announced by one pymavlink HEARTBEAT."""
-
-    def __init__(self, autopilot):
-        from mavsdk import ComponentType, Configuration, Mavsdk
-        from mavsdk.plugins.mission_raw import MissionRaw
-
-        self.sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
-        self.sdk.add_any_connection("raw://")
-        self._sink = self.sdk.subscribe_raw_bytes_to_be_sent(lambda data: None)
-        packer = M.MAVLink(None, srcSystem=1, srcComponent=1)
-        hb = M.MAVLink_heartbeat_message(M.MAV_TYPE_FIXED_WING, autopilot, 0, 0, M.MAV_STATE_STANDBY, 3)
-        system = None
-        for _ in range(50):
-            self.sdk.pass_received_raw_bytes(hb.pack(packer))
-            system = self.sdk.first_autopilot(0.1)
-            if system is not None:
-                break
-        assert system is not None
-        self.raw = MissionRaw(system)
 
 
 @pytest.fixture(scope="module")

@@ -78,13 +78,19 @@ def test_words_and_free_end_paths_reach_their_goal():
                 assert ok
 
 
-def test_own_shortest_length_matches_the_geometry_kernel():
+def test_two_pose_lengths_come_from_the_shared_kernel():
+    # one implementation of the Dubins formulas: the interval module re-uses the kernel's
+    from uavmission.dubins import kernel
+    assert dubins_length is kernel.pose_length
     rng = np.random.default_rng(1)
-    q0 = rng.uniform(-400, 400, (5000, 3))
-    q1 = rng.uniform(-400, 400, (5000, 3))
-    ref = shortest_length(q0, q1, RHO)
-    mine = np.array([dubins_length(*a, *b, RHO) for a, b in zip(q0, q1)])
-    assert np.allclose(mine, ref, rtol=1e-9, atol=1e-7)
+    q0 = rng.uniform(-400, 400, (200, 3))
+    q1 = rng.uniform(-400, 400, (200, 3))
+    best = np.full(200, np.inf)
+    for w in range(len(WORDS)):
+        seg = np.array([word_segments(*a, *b, RHO, w) for a, b in zip(q0, q1)])
+        ok = seg[:, 0] >= 0
+        best[ok] = np.minimum(best[ok], seg[ok].sum(axis=1))
+    np.testing.assert_allclose(best, shortest_length(q0, q1, RHO), rtol=1e-12, atol=1e-9)
 
 
 def _inside(h, lo, w):
@@ -180,8 +186,10 @@ def test_fixed_headings_give_the_dubins_length():
 
 def test_layer_table_equals_pairwise_values():
     rng = np.random.default_rng(6)
-    for _ in range(150):
+    for _ in range(200):
         p0, p1 = rng.uniform(0, 400, (2, 2))
+        if rng.random() < 0.25:
+            p1 = p0.copy()  # coincident points
         k0, k1 = rng.integers(1, 9, 2)
         e0 = np.sort(rng.uniform(0, TWO_PI, k0))
         e1 = np.sort(rng.uniform(0, TWO_PI, k1))
@@ -203,3 +211,45 @@ def test_whole_circles_give_the_distance():
     lo = rng.uniform(0, TWO_PI, 200)
     v = interval_length(p0, lo, lo + TWO_PI, p1, lo[::-1], lo[::-1] + TWO_PI, RHO)
     assert np.allclose(v, np.hypot(*(p1 - p0).T), rtol=1e-12)
+
+
+def _overlap(lo0, w0, lo1, w1):
+    """Do the CCW heading ranges [lo0, lo0 + w0] and [lo1, lo1 + w1] meet (mod 2 pi)?"""
+    return (lo1 - lo0) % TWO_PI <= w0 + 1e-12 or (lo0 - lo1) % TWO_PI <= w1 + 1e-12
+
+
+def test_coincident_points_closed_form():
+    """p0 = p1: 0 when the intervals meet (the empty path), else the shortest loop.
+
+    The loop's length depends only on the heading change delta = h1 - h0, which
+    ranges over [lo1 - lo0 - w0, lo1 - lo0 + w1]; its minimum is taken here over
+    a dense grid of delta with ``shortest_length`` (grid step <= 2e-4 rad).
+    """
+    rng = np.random.default_rng(77)
+    for trial in range(400):
+        p = np.zeros(2) if trial < 20 else rng.uniform(-1000, 1000, 2)
+        lo0, w0 = _random_interval(rng)
+        lo1, w1 = _random_interval(rng)
+        if trial % 3 == 0:  # an interval wrapping past 2 pi (lo near 2 pi, or given above it)
+            lo0 = rng.uniform(TWO_PI - 0.3, TWO_PI + 0.3)
+            w0 = rng.uniform(0.0, 0.6)
+        v, h0, h1 = interval_solve(p, lo0, lo0 + w0, p, lo1, lo1 + w1, RHO)
+        v = float(v)
+        assert _inside(float(h0), lo0, w0) and _inside(float(h1), lo1, w1)
+        if _overlap(lo0, w0, lo1, w1):
+            assert v == pytest.approx(0.0, abs=1e-9), (p, lo0, w0, lo1, w1, v)
+            continue
+        delta = (lo1 - lo0 - w0) + np.linspace(0.0, w0 + w1, max(2, int((w0 + w1) / 2e-4) + 2))
+        q0 = np.column_stack([np.full_like(delta, p[0]), np.full_like(delta, p[1]), np.zeros_like(delta)])
+        q1 = np.column_stack([np.full_like(delta, p[0]), np.full_like(delta, p[1]), delta])
+        grid = float(shortest_length(q0, q1, RHO).min())
+        assert grid - 0.05 <= v <= grid + 1e-7, (p, lo0, w0, lo1, w1, v, grid)
+
+
+def test_coincident_points_reported_case():
+    # planner-II's report: 2 pi rho instead of 0 (I0 fixed inside I1, and I0 wrapping past 2 pi)
+    for p in (np.array([626.5404784, 825.51115456]), np.array([-313.25, 17.125]), np.zeros(2)):
+        assert float(interval_length(p, 0.8224, 0.8224, p, 0.5509, 0.9116, RHO)) == pytest.approx(0.0, abs=1e-9)
+        assert float(interval_length(p, 0.5509, 0.9116, p, 0.8224, 0.8224, RHO)) == pytest.approx(0.0, abs=1e-9)
+        assert float(interval_length(p, 6.1, 6.6, p, 0.1, 0.3, RHO)) == pytest.approx(0.0, abs=1e-9)
+        assert float(interval_length(p, 6.1, 6.6, p, 0.2, 0.2, RHO)) == pytest.approx(0.0, abs=1e-9)

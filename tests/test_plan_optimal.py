@@ -68,27 +68,17 @@ def _grid_dp_ref(pts, rho, k, fixed0=None, fixed_last=None):
 
 # ----------------------------------------------------------------- kernels ----
 
-def test_own_dubins_kernel_matches_shared_kernel():
-    rng = np.random.default_rng(11)
-    m = 20000
-    d = rng.choice([0.0, 0.5, 1.9, 2.0, 3.0, 4.5, 12.0], m) * rng.uniform(0.5, 1, m)
-    a = rng.uniform(0, TWO_PI, m)
-    x1, y1 = d * np.cos(a) * RHO, d * np.sin(a) * RHO
-    h0 = np.where(rng.uniform(size=m) < 0.1, a, rng.uniform(0, TWO_PI, m))
-    h1 = np.where(rng.uniform(size=m) < 0.2, h0, rng.uniform(0, TWO_PI, m))
-    z = np.zeros(m)
-    mine = K.dubins_lengths(z, z, h0, x1, y1, h1, RHO)
-    ref = shortest_length(np.column_stack([z, z, h0]), np.column_stack([x1, y1, h1]), RHO)
-    np.testing.assert_allclose(mine, ref, rtol=1e-9, atol=1e-6)
-    # degenerate: a tiny step straight ahead is that step, not a loop
+def test_leg_length_of_a_tiny_step_straight_ahead_is_the_step():
+    # the refinement's leg length (the shared kernel) on the degenerate case: no spurious loop
     for step in (1e-9, 1e-6, 1e-3):
         for h in (0.0, 1.0, 4.0):
-            assert K.dubins_length(0.0, 0.0, h, step * math.cos(h), step * math.sin(h), h, RHO) == \
+            assert K.leg_length(0.0, 0.0, h, step * math.cos(h), step * math.sin(h), h, RHO) == \
                 pytest.approx(step, rel=1e-6, abs=1e-12)
 
 
-def test_interval_length_is_the_dense_grid_minimum_and_matches_planner_one():
-    from uavmission.dubins.interval import interval_length as their_interval_length
+def test_interval_kernel_is_the_dense_grid_minimum_and_attained():
+    # the interval kernel the bound's tables use (lo, width form), against a dense grid
+    from uavmission.dubins.interval import interval_one
     rng = np.random.default_rng(5)
     for _ in range(400):
         d = rng.choice([0.0, rng.uniform(0, 0.5), rng.uniform(0, 3), rng.uniform(2, 6)]) * RHO
@@ -97,7 +87,7 @@ def test_interval_length_is_the_dense_grid_minimum_and_matches_planner_one():
         lo0, lo1 = rng.uniform(0, TWO_PI, 2)
         w0 = float(rng.choice([0.0, rng.uniform(0, 0.2), rng.uniform(0, 2)]))
         w1 = float(rng.choice([0.0, rng.uniform(0, 0.2), rng.uniform(0, 2)]))
-        v, b0, b1 = K.interval_solve(0.0, 0.0, lo0, w0, x1, y1, lo1, w1, RHO)
+        v, b0, b1 = interval_one(0.0, 0.0, lo0, w0, x1, y1, lo1, w1, RHO)
         H0, H1 = np.meshgrid(lo0 + np.linspace(0, w0, 81), lo1 + np.linspace(0, w1, 81), indexing="ij")
         q0 = np.stack([np.zeros_like(H0), np.zeros_like(H0), H0], -1)
         q1 = np.stack([np.full_like(H1, x1), np.full_like(H1, y1), H1], -1)
@@ -113,10 +103,6 @@ def test_interval_length_is_the_dense_grid_minimum_and_matches_planner_one():
             meet = (np.mod(lo1 - lo0, TWO_PI) <= w0 + 1e-12) or (np.mod(lo0 - lo1, TWO_PI) <= w1 + 1e-12)
             if meet:
                 assert v == 0.0
-            continue
-        theirs = float(their_interval_length(np.zeros(2), lo0, lo0 + w0, np.array([x1, y1]), lo1,
-                                             lo1 + w1, RHO))
-        assert v == pytest.approx(theirs, abs=1e-7)
 
 
 @pytest.mark.parametrize("kw", [{}, {"start_pose": (-200.0, 50.0, 2.0)}, {"closed": True},

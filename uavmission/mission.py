@@ -162,7 +162,8 @@ class MissionOptions:
     * ``altitude_m``: waypoint altitude relative to home (per-target altitudes win;
       between targets the altitude is interpolated along the path).
     * ``takeoff_alt_m`` (None: min(60, altitude)), ``takeoff_pitch_deg``;
-      ``takeoff_heading_rad`` (None: from home towards the first waypoint) -- the
+      ``takeoff_heading_rad`` (None: from home towards the first waypoint, for
+      PX4/generic turned where that would double back: :func:`climb_out_heading`) -- the
       climb-out direction; PX4/generic get the climb-out point as NAV_TAKEOFF's
       position, ArduPlane ignores NAV_TAKEOFF's position (written as 0, 0).
     * ``lead_in_m``: a straight lead-in ending at the first target on its planned
@@ -204,6 +205,87 @@ def _u(h: float) -> np.ndarray:
 
 def _left(h: float) -> np.ndarray:
     return np.array([-math.sin(h), math.cos(h)])
+
+
+def _turn_tan(delta: float) -> float:
+    """tan(|delta|/2), inf for a hairpin (179 deg or more: no fly-by turn exists)."""
+    a = abs(delta)
+    return math.inf if a >= math.radians(179.0) else math.tan(a / 2.0)
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def orbit_tangent_point(centre_xy, r_m: float, ccw: float, p_xy, entering: bool, on_circle_m: float = 0.25):
+    """Where a straight leg from (``entering``) or to (leaving) point ``p`` meets the orbit of
+    radius ``r_m`` round ``centre`` tangentially, flown counter-clockwise (``ccw`` = +1) or
+    clockwise (-1). For ``p`` on the circle (within ``on_circle_m``) the leg is the orbit's own
+    tangent at ``p``, r long; inside the circle there is no tangent: None."""
+    centre = np.asarray(centre_xy, dtype=float)
+    p = np.asarray(p_xy, dtype=float)
+    rel = p - centre
+    d = float(np.hypot(*rel))
+
+    def vel(q):  # direction of travel on the orbit at q
+        v = q - centre
+        return ccw * np.array([-v[1], v[0]]) / r_m
+
+    if abs(d - r_m) <= on_circle_m:
+        return p + (r_m if entering else -r_m) * vel(p)
+    if d < r_m:
+        return None
+    alpha = math.acos(r_m / d)
+    base = math.atan2(rel[1], rel[0])
+    for a in (base + alpha, base - alpha):
+        t = centre + r_m * np.array([math.cos(a), math.sin(a)])
+        leg = (t - p) if entering else (p - t)
+        if float(np.dot(leg, vel(t))) > 0:
+            return t
+    return None  # pragma: no cover - one of the two tangents always matches
+
+
+def climb_out_heading(home_xy, entry_xy, entry_heading_rad: float, after_m: float, climb_m: float,
+                      rho_m: float, direct_rad: float) -> float:
+    """Take-off heading (rad) for a climb-out point C = home + climb_m on it (PX4/generic).
+
+    The aircraft climbs straight to C, flies to ``entry_xy`` and turns there onto
+    ``entry_heading_rad`` (the lead-in), then has ``after_m`` of straight. Fly-by turns of
+    radius rho need rho*tan(delta/2) of each leg they join, so a heading works when
+
+        rho (tau_C + tau_E) <= |E - C|,  rho tau_C <= climb_m,  rho tau_E <= after_m.
+
+    ``direct_rad`` (towards the entry point) is kept when it works; otherwise the heading
+    (5 deg steps) with the least total turning that works with 20% to spare on rho (so the
+    turns still fit when flown a little wide), else with rho itself; ``direct_rad`` if none does.
+    """
+    home = np.asarray(home_xy, dtype=float)
+    entry = np.asarray(entry_xy, dtype=float)
+
+    def cost(h: float, rho: float = rho_m) -> float | None:
+        c = home + climb_m * _u(h)
+        v = entry - c
+        dist = float(np.hypot(*v))
+        if dist <= 0.0:
+            return None
+        hv = math.atan2(v[1], v[0])
+        dc, de = _wrap(hv - h), _wrap(entry_heading_rad - hv)
+        tc, te = _turn_tan(dc), _turn_tan(de)
+        if rho * (tc + te) <= dist and rho * tc <= climb_m and rho * te <= after_m:
+            return abs(dc) + abs(de)
+        return None
+
+    if cost(direct_rad) is not None:
+        return float(direct_rad)
+    for rho in (1.2 * rho_m, rho_m):
+        best, best_cost = None, math.inf
+        for h in np.radians(np.arange(0.0, 360.0, 5.0)):
+            c = cost(float(h), rho)
+            if c is not None and c < best_cost - 1e-9:
+                best, best_cost = float(_wrap(float(h))), c
+        if best is not None:
+            return best
+    return float(direct_rad)
 
 
 def waypoint_altitudes(waypoints, altitude_m: float, target_alt_m=None) -> np.ndarray:
@@ -295,12 +377,15 @@ def build(waypoints, frame, vehicle, options: MissionOptions | None = None, *,
     tk_alt = min(60.0, float(opts.altitude_m)) if opts.takeoff_alt_m is None else float(opts.takeoff_alt_m)
     if not (math.isfinite(tk_alt) and tk_alt > 0):
         raise InputError(f"take-off altitude must be a finite number > 0 m, got {opts.takeoff_alt_m}")
+    climb = tk_alt / math.tan(math.radians(opts.takeoff_pitch_deg))
     if opts.takeoff_heading_rad is not None:
         h_tk = float(opts.takeoff_heading_rad)
     else:
         d = first_xy - np.array([hx, hy])
         h_tk = math.atan2(d[1], d[0]) if float(np.hypot(*d)) > 1.0 else h0
-    climb = tk_alt / math.tan(math.radians(opts.takeoff_pitch_deg))
+        if fw != "ardupilot":  # the climb-out point is ours to place: never make the path double back
+            after = lead if lead > 0 else (float(np.hypot(*(xy[1] - xy[0]))) if len(xy) > 1 else rho)
+            h_tk = climb_out_heading(np.array([hx, hy]), first_xy, h0, after, climb, rho, h_tk)
     if fw == "ardupilot":
         add(C.MAV_CMD_NAV_TAKEOFF, 0.0, 0.0, tk_alt, params=(opts.takeoff_pitch_deg, 0, 0, 0))
     else:
@@ -344,10 +429,17 @@ def build(waypoints, frame, vehicle, options: MissionOptions | None = None, *,
         touch = np.array([hx, hy])
         a = touch - app * _u(h_land)
         cw = opts.loiter_clockwise
-        if cw is None:  # circle on the side of the approach the vehicle comes from
+        if cw is None:  # the orbit (either side of the approach) the last waypoint turns least into
+            def entry_turn(clockwise: bool) -> float:
+                c = a + (-rho if clockwise else rho) * _left(h_land)
+                t = orbit_tangent_point(c, rho, -1.0 if clockwise else 1.0, last_xy, True)
+                if t is None:  # the last waypoint is inside this orbit
+                    return math.inf
+                return abs(_wrap(math.atan2(t[1] - last_xy[1], t[0] - last_xy[0]) - last_h))
             rel = last_xy - a
             u = _u(h_land)
-            cw = float(u[0] * rel[1] - u[1] * rel[0]) < 0.0
+            side = float(u[0] * rel[1] - u[1] * rel[0]) < 0.0  # the side the vehicle comes from
+            cw = min((side, not side), key=entry_turn)
         centre = a + (-rho if cw else rho) * _left(h_land)
         alat, alon = frame.to_geodetic(a[0], a[1])
         clat, clon = frame.to_geodetic(centre[0], centre[1])

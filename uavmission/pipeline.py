@@ -24,6 +24,8 @@ from .vehicle import VehicleModel
 
 #: consecutive targets closer than this (m) are the same place
 DUPLICATE_M = 0.01
+#: the finest path tolerance (m): mission items hold positions to 1e-7 deg (~1.1 cm)
+MIN_TOLERANCE_M = 0.01
 
 
 @dataclass(frozen=True, eq=False)
@@ -124,6 +126,9 @@ def plan_mission(targets: Targets, *, radius_m: float | None = None, airspeed_mp
     for name, v in (("altitude", altitude_m), ("tolerance", tolerance_m)):
         if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
             raise InputError(f"{name} must be a finite number > 0 m, got {v}")
+    if tolerance_m < MIN_TOLERANCE_M:
+        raise InputError(f"tolerance must be at least {MIN_TOLERANCE_M:g} m (mission items store positions "
+                         f"to 1e-7 deg, about 1 cm), got {tolerance_m:g}")
     alt = np.asarray(targets.alt_m, dtype=float)
     if np.any(np.isinf(alt)):
         i = int(np.flatnonzero(np.isinf(alt))[0])
@@ -147,6 +152,14 @@ def plan_mission(targets: Targets, *, radius_m: float | None = None, airspeed_mp
                          gap=gap, progress=progress)
     except PlanningError as exc:
         raise PlanningError(f"{targets.source}: {exc}") from None
+    # a Dubins tour is never shorter than the straight lines through its points
+    chord = float(np.sum(np.hypot(*np.diff(points, axis=0).T)))
+    if closed:
+        chord += float(np.hypot(*(points[-1] - points[0])))
+    if not (math.isfinite(tour.length) and tour.length >= chord * (1.0 - 1e-9) - 1e-6):
+        raise PlanningError(f"{targets.source}: the {method} planner returned a tour of {tour.length:g} m, "
+                            f"shorter than the {chord:.1f} m of straight lines through the targets "
+                            f"(turn radius {rho:g} m); not writing it")
 
     options = MissionOptions(altitude_m=float(altitude_m), takeoff_alt_m=takeoff_alt_m,
                              takeoff_pitch_deg=float(takeoff_pitch_deg), takeoff_heading_rad=takeoff_heading_rad,
@@ -172,4 +185,18 @@ def plan_mission(targets: Targets, *, radius_m: float | None = None, airspeed_mp
                           mission=mission, vehicle=vehicle, warnings=tuple(waypoints.warnings))
 
 
-__all__ = ["plan_mission", "PlannedMission"]
+def json_plain(obj):
+    """``obj`` with numpy values as Python ones and NaN/inf as None, recursively: what the
+    ``--json`` outputs print (JSON has no NaN)."""
+    if isinstance(obj, dict):
+        return {k: json_plain(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple, np.ndarray)):
+        return [json_plain(v) for v in obj]
+    if isinstance(obj, np.generic):
+        obj = obj.item()
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
+
+
+__all__ = ["plan_mission", "PlannedMission", "json_plain"]

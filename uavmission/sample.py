@@ -151,6 +151,23 @@ def _leg_targets(tour) -> list[int]:
     return ends
 
 
+#: no mission holds more waypoints than this (autopilots take hundreds); a request that would
+#: sample more is refused before any memory is spent on it
+MAX_SAMPLED_WAYPOINTS = 100_000
+
+
+def _count_estimate(tour, step_rad: float) -> int:
+    """Waypoints :func:`_build` makes at ``step_rad`` before merging (an upper bound), cheaply."""
+    n = 1
+    for leg in tour.legs:
+        for seg in leg.segments:
+            if seg.length_m < MIN_SEGMENT_M:
+                continue
+            n += 1 if seg.kind == "S" else max(1, math.ceil(seg.length_m / seg.rho / step_rad - 1e-9))
+        n += 1
+    return n
+
+
 def _build(tour, step_rad: float | None, ends: list[int], tolerance_m: float | None = None) -> _Builder:
     """Waypoints at angular step ``step_rad``; None: the targets alone."""
     b = _Builder()
@@ -301,10 +318,15 @@ def sample_tour(tour, tolerance_m: float = 1.0, max_items: int | None = None,
     rho = float(tour.rho)
     tol_step = arc_step_rad(rho, tol)
     step = arc_step_rad(rho, tol, max_step_rad)
-    b = _build(tour, step, ends, tol)
+    estimate = _count_estimate(tour, step)
+    if max_items is None and estimate > MAX_SAMPLED_WAYPOINTS:
+        raise InputError(f"a tolerance of {tol:g} m on turns of radius {rho:g} m needs about {estimate} "
+                         f"waypoints (more than {MAX_SAMPLED_WAYPOINTS}); use a larger tolerance")
     warnings: list[str] = []
-    if max_items is None or len(b.rows) <= max_items:
-        return _to_waypoints(b, tour, tol, step, sagitta_m(rho, step), warnings)
+    if estimate <= 4 * (max_items if max_items is not None else MAX_SAMPLED_WAYPOINTS):
+        b = _build(tour, step, ends, tol)
+        if max_items is None or len(b.rows) <= max_items:
+            return _to_waypoints(b, tour, tol, step, sagitta_m(rho, step), warnings)
 
     coarsest = _build(tour, math.pi, ends, sagitta_m(rho, math.pi))
     if len(coarsest.rows) <= max_items:

@@ -162,6 +162,14 @@ def profile(firmware: str) -> FirmwareProfile:
         raise InputError(f"unknown firmware {firmware!r}; expected one of {', '.join(PROFILES)}") from None
 
 
+#: turn radii outside this range (m) are no fixed wing's: below 1 m the autopilots' whole-metre
+#: radii read 0 ("use the default"), beyond 20 km the local plane and the lead-in leave the map
+MIN_TURN_RADIUS_M = 1.0
+MAX_TURN_RADIUS_M = 20_000.0
+#: airspeeds above this (m/s, the speed of sound at sea level) are refused
+MAX_AIRSPEED_MPS = 340.0
+
+
 def _positive(name: str, value, allow_zero: bool = False) -> float:
     try:
         v = float(value)
@@ -198,11 +206,19 @@ class VehicleModel:
         prof = profile(firmware)
         if radius_m is not None:
             radius_m = _positive("turn radius", radius_m)
+            if not MIN_TURN_RADIUS_M <= radius_m <= MAX_TURN_RADIUS_M:
+                raise InputError(f"turn radius must be between {MIN_TURN_RADIUS_M:g} and "
+                                 f"{MAX_TURN_RADIUS_M:g} m, got {radius_m:g}")
         if airspeed_mps is not None:
             airspeed_mps = _positive("airspeed", airspeed_mps)
+            if airspeed_mps > MAX_AIRSPEED_MPS:
+                raise InputError(f"airspeed must be at most {MAX_AIRSPEED_MPS:g} m/s, got {airspeed_mps:g}")
         if radius_m is None and airspeed_mps is None:
             raise InputError("give the turn radius (--radius M) or the airspeed (--airspeed M/S)")
         wind = _positive("wind", 0.0 if wind_mps is None else wind_mps, allow_zero=True)
+        if airspeed_mps is not None and wind >= airspeed_mps:
+            raise InputError(f"wind {wind:g} m/s is not below the airspeed {airspeed_mps:g} m/s: the aircraft "
+                             f"cannot make headway into it")
         if bank_deg is None:
             bank = prof.bank_deg
         else:
@@ -216,8 +232,12 @@ class VehicleModel:
         if l1_period_s is not None and damping is None:
             damping = PROFILES["ardupilot"].l1_damping
         m = prof.margin if margin is None else _positive("radius margin", margin)
-        return cls(firmware=prof.name, radius_m=radius_m, airspeed_mps=airspeed_mps, bank_deg=bank,
-                   wind_mps=wind, l1_period_s=period, l1_damping=damping, margin=m)
+        model = cls(firmware=prof.name, radius_m=radius_m, airspeed_mps=airspeed_mps, bank_deg=bank,
+                    wind_mps=wind, l1_period_s=period, l1_damping=damping, margin=m)
+        if radius_m is None and not MIN_TURN_RADIUS_M <= model.turn_radius_m <= MAX_TURN_RADIUS_M:
+            raise InputError(f"airspeed {airspeed_mps:g} m/s with bank {bank:g} deg gives a turn radius of "
+                             f"{model.turn_radius_m:.4g} m, outside {MIN_TURN_RADIUS_M:g}..{MAX_TURN_RADIUS_M:g} m")
+        return model
 
     @property
     def profile(self) -> FirmwareProfile:
@@ -297,5 +317,5 @@ class VehicleModel:
                 "margin": None if self.explicit else self.margin}
 
 
-__all__ = ["G", "bank_turn_radius", "l1_distance", "l1_min_turn_radius", "FirmwareProfile",
+__all__ = ["G", "MIN_TURN_RADIUS_M", "MAX_TURN_RADIUS_M", "MAX_AIRSPEED_MPS", "bank_turn_radius", "l1_distance", "l1_min_turn_radius", "FirmwareProfile",
            "PROFILES", "profile", "VehicleModel", "lookahead_m"]

@@ -77,8 +77,45 @@ def run_trial(n_items: int, loss: float, seed: int, *, duplicate: float = 0.05, 
         held = vehicle.successful()
         holds_all = bool(held) and _same(items, held[-1])
         out["vehicle_holds_all"] = holds_all
-        out["lie"] = (out["ok"] and not holds_all) or (not out["ok"] and holds_all)
+        unverified = bool(out["error"]) and "could not be verified" in out["error"]
+        out["unverified"] = unverified
+        # a lie: success without the mission, or "upload failed" while the vehicle has it all
+        out["lie"] = (out["ok"] and not holds_all) or (not out["ok"] and holds_all and not unverified)
         out["relay"] = {"dropped": relay.stats.dropped, "received": relay.stats.received}
+    return out
+
+
+def run_mavsdk_trial(n_items: int, loss: float, seed: int, *, duplicate: float = 0.05, reorder: float = 0.05,
+                     timeout_s: float = 120.0) -> dict:
+    """The baseline: MAVSDK's own MissionRaw client uploading the same items through the same relay."""
+    import tempfile
+    from pathlib import Path
+
+    from ..errors import UavMissionError
+    from ..formats import write_mission
+    from ..link.mavsdk_upload import upload
+    from ..link.relay import LossyRelay
+    from ..link.vehicle_sim import MavsdkVehicle
+
+    items = survey_items(n_items)
+    out = {"items": n_items, "loss": loss, "seed": seed, "ok": False, "error": None, "client": "mavsdk"}
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "survey.plan"
+        write_mission(str(path), Mission(items=items, firmware="generic"))
+        vport = _free_port()
+        with MavsdkVehicle(vport) as vehicle, LossyRelay(vport, loss=loss, duplicate=duplicate, reorder=reorder,
+                                                         seed=seed) as relay:
+            t0 = time.monotonic()
+            try:
+                upload(str(path), f"udpout://127.0.0.1:{relay.port}", heartbeat_timeout_s=15, timeout_s=timeout_s)
+                out["ok"] = True
+            except UavMissionError as exc:
+                out["error"] = str(exc)
+            out["seconds"] = round(time.monotonic() - t0, 3)
+            time.sleep(0.2)
+            held = vehicle.successful()
+            out["vehicle_holds_all"] = bool(held) and _same(items, held[-1])
+            out["lie"] = (out["ok"] and not out["vehicle_holds_all"]) or (not out["ok"] and out["vehicle_holds_all"])
     return out
 
 
@@ -152,6 +189,7 @@ def faults(n_items: int, losses: list[float], trials: int, seed: int, verify: bo
         ok = [r for r in results if r["ok"]]
         rows.append({"items": n_items, "loss": loss, "trials": trials, "ok": len(ok),
                      "lies": sum(r["lie"] for r in results),
+                     "unverified": sum(r.get("unverified", False) for r in results),
                      "median_s": round(statistics.median([r["seconds"] for r in ok]), 2) if ok else None,
                      "max_s": round(max(r["seconds"] for r in ok), 2) if ok else None,
                      "restarted": sum(1 for r in ok if r.get("attempts", 1) > 1),
@@ -161,7 +199,8 @@ def faults(n_items: int, losses: list[float], trials: int, seed: int, verify: bo
 
 
 def add_arguments(parser) -> None:
-    parser.add_argument("--mode", choices=("speed", "faults", "all"), default="all")
+    parser.add_argument("--mode", choices=("speed", "faults", "mavsdk", "all"), default="all",
+                        help="speed, faults (our client), mavsdk (MAVSDK's own client through the same relay)")
     parser.add_argument("--items", type=int, default=700, help="mission size (default 700)")
     parser.add_argument("--delays-ms", default="0,10,25", help="one-way relay delays for speed (default 0,10,25)")
     parser.add_argument("--lookaheads", default="0,1,4", help="lookahead values for speed (default 0,1,4)")
@@ -189,13 +228,24 @@ def run(args) -> int:
         rows = faults(args.items, [float(v) for v in args.losses.split(",")], args.trials, args.seed,
                       verify=not args.no_verify)
         result["faults"] = rows
-        print(f"{'loss':>5} {'items':>5} {'ok':>7} {'lies':>4} {'median s':>8} {'max s':>7} {'restarts':>8} {'settled':>7}")
+        print(f"{'loss':>5} {'items':>5} {'ok':>7} {'lies':>4} {'unverif':>7} {'median s':>8} {'max s':>7} "
+              f"{'restarts':>8} {'settled':>7}")
         for r in rows:
-            print(f"{r['loss']:>5.2f} {r['items']:>5} {r['ok']:>3}/{r['trials']:<3} {r['lies']:>4} "
+            print(f"{r['loss']:>5.2f} {r['items']:>5} {r['ok']:>3}/{r['trials']:<3} {r['lies']:>4} {r['unverified']:>7} "
                   f"{r['median_s'] if r['median_s'] is not None else '-':>8} {r['max_s'] if r['max_s'] is not None else '-':>7} "
                   f"{r['restarted']:>8} {r['settled_by_download']:>7}")
             for e in r["errors"]:
                 print(f"      error: {e}")
+    if args.mode == "mavsdk":
+        rows = []
+        for loss in [float(v) for v in args.losses.split(",")]:
+            for k in range(args.trials):
+                r = run_mavsdk_trial(args.items, loss, args.seed + k)
+                rows.append(r)
+                print(f"MAVSDK MissionRaw  loss {loss:.2f}  items {r['items']}  ok {r['ok']}  "
+                      f"{r['seconds']:.1f} s  vehicle holds all {r['vehicle_holds_all']}  lie {r['lie']}"
+                      + (f"  ({r['error']})" if r["error"] else ""))
+        result["mavsdk"] = rows
     if args.json:
         from .._io import atomic_write
         atomic_write(args.json, json.dumps(result, indent=2))

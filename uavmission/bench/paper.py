@@ -53,8 +53,8 @@ def _sizes(text: str) -> list[int]:
         sizes = [int(s) for s in text.split(",") if s.strip()]
     except ValueError:
         raise InputError(f"--sizes must be comma-separated integers, got {text!r}") from None
-    if not sizes or min(sizes) < 2:
-        raise InputError(f"--sizes must list numbers of points >= 2, got {text!r}")
+    if not sizes or min(sizes) < 2 or max(sizes) > MAX_POINTS:
+        raise InputError(f"--sizes must list numbers of points 2..{MAX_POINTS}, got {text!r}")
     return sizes
 
 
@@ -118,11 +118,18 @@ def _warm_up(intervals: int) -> None:
     interval_bound(pts, PAPER_RHO_M, [uniform_partition(intervals)] * 6)
 
 
+#: upper limits on the options: beyond them the bound's k x k tables per pair or the run time
+#: outgrow a workstation (the paper: 100 instances, n <= 30, 32 intervals)
+MAX_INSTANCES, MAX_INTERVALS, MAX_POINTS = 100_000, 256, 2_000
+
+
 def run(args: argparse.Namespace) -> int:
-    if args.instances < 1:
-        raise InputError(f"--instances must be >= 1, got {args.instances}")
-    if args.intervals < 1:
-        raise InputError(f"--intervals must be >= 1, got {args.intervals}")
+    if not 1 <= args.instances <= MAX_INSTANCES:
+        raise InputError(f"--instances must be 1..{MAX_INSTANCES}, got {args.instances}")
+    if not 1 <= args.intervals <= MAX_INTERVALS:
+        raise InputError(f"--intervals must be 1..{MAX_INTERVALS}, got {args.intervals}")
+    if args.seed < 0:
+        raise InputError(f"--seed must be >= 0, got {args.seed}")
     if not (args.epsilon > 0 and math.isfinite(args.epsilon)):
         raise InputError(f"--epsilon must be a finite number > 0, got {args.epsilon}")
     sizes = _sizes(args.sizes)
@@ -130,6 +137,8 @@ def run(args: argparse.Namespace) -> int:
         folder = Path(args.json).parent
         if not (folder if str(folder) else Path(".")).is_dir():
             raise InputError(f"{args.json}: output folder {folder} does not exist")
+        if Path(args.json).is_dir():
+            raise InputError(f"{args.json}: is a directory")
     _warm_up(args.intervals)
     out = sys.stdout
     out.write(f"Seed paper Table 1: {args.instances} instances per n, rho = {PAPER_RHO_M:g} m, "

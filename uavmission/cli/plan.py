@@ -220,31 +220,11 @@ def run(args: argparse.Namespace) -> int:
     summary = planned.summary()
     summary["outputs"] = {flag: path for flag, path in outputs.items() if path}
     if args.json:
-        print(json.dumps(_finite(summary), indent=2, allow_nan=False, default=_json_default))
+        from ..pipeline import json_plain
+        print(json.dumps(json_plain(summary), indent=2, allow_nan=False))
     else:
         print(_human(summary))
     return 0
-
-
-def _finite(o):
-    """NaN/inf to None, recursively (JSON has no such numbers)."""
-    if isinstance(o, dict):
-        return {k: _finite(v) for k, v in o.items()}
-    if isinstance(o, (list, tuple)):
-        return [_finite(v) for v in o]
-    if isinstance(o, float) and not math.isfinite(o):
-        return None
-    return o
-
-
-def _json_default(o):
-    try:
-        import numpy as np
-        if isinstance(o, np.generic):
-            return o.item()
-    except ImportError:  # pragma: no cover
-        pass
-    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
 
 
 def _human(s: dict) -> str:

@@ -7,6 +7,7 @@
 from __future__ import annotations
 
 import json
+import os
 import sys
 
 
@@ -53,12 +54,32 @@ def register(sub) -> None:
     s.set_defaults(func=_score)
 
 
+PLOT_SUFFIXES = (".png", ".svg", ".pdf")
+
+
+def _check_outputs(args, tlog: bool) -> None:
+    """Refuse unwritable output paths before any work (or any link traffic) is done."""
+    from ..errors import InputError
+    from .plan import _check_output
+
+    if args.plot:
+        _check_output("--plot", args.plot, PLOT_SUFFIXES)
+    if tlog and args.tlog:
+        _check_output("--tlog", args.tlog)
+    if tlog and args.plot and args.tlog and os.path.abspath(args.plot) == os.path.abspath(args.tlog):
+        raise InputError(f"--plot {args.plot}: the same file as --tlog")
+
+
 def _score(args) -> int:
+    from ..errors import InputError
     from ..sitl.flightlog import read_flight_log
     from ..sitl.inputs import load_planned_path, load_targets
     from ..sitl.report import format_score
     from ..sitl.score import score_log
 
+    if args.sysid is not None and not 1 <= args.sysid <= 255:
+        raise InputError(f"--sysid must be a MAVLink system id 1..255, got {args.sysid}")
+    _check_outputs(args, tlog=False)
     targets = load_targets(args.targets) if args.targets else None
     plan = load_planned_path(args.plan) if args.plan else None
     log = read_flight_log(args.tlog, sysid=args.sysid)
@@ -78,5 +99,12 @@ def _score(args) -> int:
 
 
 def _run(args) -> int:
+    import math
+
+    from ..errors import InputError
     from ..sitl.run import run_cli
+
+    if args.timeout is not None and not (math.isfinite(args.timeout) and args.timeout > 0):
+        raise InputError(f"--timeout must be a finite number of seconds > 0, got {args.timeout}")
+    _check_outputs(args, tlog=True)
     return run_cli(args)

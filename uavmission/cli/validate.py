@@ -11,34 +11,22 @@ import math
 import sys
 
 
-def _positive(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not (math.isfinite(v) and v > 0):
-        raise argparse.ArgumentTypeError(f"{text!r} must be a positive number")
-    return v
+def _number(kind, ok, what: str, noun: str = "a number"):
+    """An argparse ``type``: ``kind(text)`` that must satisfy ``ok``, else "'text' must be <what>"."""
+    def parse(text: str):
+        try:
+            v = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not {noun}") from None
+        if not ok(v):
+            raise argparse.ArgumentTypeError(f"{text!r} must be {what}")
+        return v
+    return parse
 
 
-def _finite(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not math.isfinite(v):
-        raise argparse.ArgumentTypeError(f"{text!r} must be a finite number")
-    return v
-
-
-def _count(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"{text!r} must be at least 1")
-    return v
+_positive = _number(float, lambda v: math.isfinite(v) and v > 0, "a positive number")
+_finite = _number(float, math.isfinite, "a finite number")
+_count = _number(int, lambda v: v >= 1, "at least 1", "a whole number")
 
 
 def register(sub) -> None:
@@ -82,6 +70,8 @@ def run(args) -> int:
             raise InputError(f"--{name.replace('_', '-')} needs --airspeed")
     if args.bank is not None and args.bank >= 90:
         raise InputError(f"--bank must be below 90 degrees, got {args.bank:g}")
+    if args.min_alt is not None and args.max_alt is not None and args.min_alt > args.max_alt:
+        raise InputError(f"--min-alt {args.min_alt:g} is above --max-alt {args.max_alt:g}")
     targets = None
     if args.targets:
         from ..formats import read_targets

@@ -563,3 +563,18 @@ def grids_rows(out, px, py, h, s, c, rho, m0, m1):
         ndx = (px[e + 1] - px[e]) / rho
         ndy = (py[e + 1] - py[e]) / rho
         _grid_row(out[e, i], ndx, ndy, h[i], s[i], c[i], h, s, c, ndx * ndx + ndy * ndy < 16.0, rho)
+
+
+@njit(**_OPTS)
+def pose_word(x0, y0, h0, x1, y1, h1, rho, w):
+    """(t, p, q) in metres of word ``WORDS[w]`` from (x0, y0, h0) to (x1, y1, h1): arc
+    lengths and the straight / middle-arc length; (-1, -1, -1) if the word is infeasible.
+    The same formulas as ``word_length`` / ``shortest_path``. Callable from other ``@njit`` code."""
+    dx = (x1 - x0) / rho
+    dy = (y1 - y0) / rho
+    s0, c0 = _sincos1(h0)
+    s1, c1 = _sincos1(h1)
+    if not _word_len(w, dx, dy, h0, h1, s0, c0, s1, c1) < INF:
+        return -1.0, -1.0, -1.0
+    t, p, q = _word_arcs(w, dx, dy, h0, h1, s0, c0, s1, c1)
+    return t * rho, p * rho, q * rho

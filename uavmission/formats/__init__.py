@@ -62,6 +62,8 @@ class _Problems:
 
 def _looks_like_path(text: str) -> bool:
     s = text.lstrip()
+    if not s:  # empty or blank: the (empty) text of a file, never the path "" (the current folder)
+        return False
     return "\n" not in text and "\r" not in text and not s.startswith(("{", "[", "<", "QGC WPL")) \
         and len(text) < 4096
 
@@ -145,6 +147,8 @@ def read_mission(path, *, strict: bool = True, firmware: str | None = None, sour
     :func:`uavmission.formats.wpl.read_wpl`. With ``strict=False`` returns ``(mission, problems)``.
     """
     text, name = load_text(path, source)
+    if not text.strip():
+        raise InputError(f"{name}: empty file")
     kind = _kind_of(text, name)
     if kind == "plan":
         return read_plan(text, source=name, strict=strict)

@@ -328,6 +328,8 @@ class _PlanReader:
     # -- the whole document ------------------------------------------------------------------
     def read(self, text: str) -> Mission:
         p = self.p
+        if not text.strip():
+            p.fail("empty file (expected a QGC plan JSON object)")
         constants: list[str] = []
 
         def constant(name: str) -> float:  # NaN / Infinity: Python reads them, JSON (and QGC) does not
@@ -468,16 +470,22 @@ class _PlanReader:
             return None
         return x, y
 
+    def _section(self, doc, key: str, bad_code: str, mission_type: int) -> dict | None:
+        """The ``geoFence`` / ``rallyPoints`` object, or None (reported) when absent or not an object."""
+        sec = doc.get(key)
+        if sec is None:
+            self.p.add("missing-key", f"no '{key}' section (QGC and MAVSDK need one; an empty one is fine)",
+                       mission_type=mission_type)
+        elif not isinstance(sec, dict):
+            self.p.add(bad_code, f"'{key}' is a JSON {type(sec).__name__}, expected an object; ignored",
+                       mission_type=mission_type)
+            sec = None
+        return sec
+
     def _fence(self, doc) -> list[MissionItem]:
         p = self.p
-        gf = doc.get("geoFence")
+        gf = self._section(doc, "geoFence", "bad-fence", FENCE)
         if gf is None:
-            p.add("missing-key", "no 'geoFence' section (QGC and MAVSDK need one; an empty one is fine)",
-                  mission_type=FENCE)
-            return []
-        if not isinstance(gf, dict):
-            p.add("bad-fence", f"'geoFence' is a JSON {type(gf).__name__}, expected an object; ignored",
-                  mission_type=FENCE)
             return []
         polygons = gf.get("polygons", [])
         circles = gf.get("circles", [])
@@ -534,14 +542,8 @@ class _PlanReader:
 
     def _rally(self, doc) -> list[MissionItem]:
         p = self.p
-        rp = doc.get("rallyPoints")
+        rp = self._section(doc, "rallyPoints", "bad-rally", RALLY)
         if rp is None:
-            p.add("missing-key", "no 'rallyPoints' section (QGC and MAVSDK need one; an empty one is fine)",
-                  mission_type=RALLY)
-            return []
-        if not isinstance(rp, dict):
-            p.add("bad-rally", f"'rallyPoints' is a JSON {type(rp).__name__}, expected an object; ignored",
-                  mission_type=RALLY)
             return []
         if rp.get("version") != 2:
             p.add("rally-version", f"rallyPoints version {json.dumps(rp.get('version'))[:20]} is not supported "

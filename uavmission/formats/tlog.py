@@ -71,6 +71,9 @@ class TlogWriter:
             os.fsync(self._fh.fileno())
             self._fh.close()
             self._fh = None
+            umask = os.umask(0)
+            os.umask(umask)
+            os.chmod(self._tmp, 0o666 & ~umask)  # mkstemp makes 0600; a log is an ordinary file
             os.replace(self._tmp, self.path)
 
     def __enter__(self) -> "TlogWriter":

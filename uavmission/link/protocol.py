@@ -368,10 +368,12 @@ class MissionClient:
             next_timer = now + (rto.rto if last_req >= 0 else opt.item_timeout_s)
 
     # -- download
-    def download(self, mission_type: int = MISSION, _settling: bool = False) -> list[MissionItem]:
+    def download(self, mission_type: int = MISSION, _settling: bool = False,
+                 attempts: int | None = None) -> list[MissionItem]:
         """Read the vehicle's list of ``mission_type`` items (retrying the whole read ``attempts`` times)."""
         last = None
-        attempts = 1 if _settling else self.opt.attempts
+        if attempts is None:
+            attempts = 1 if _settling else self.opt.attempts
         try:
             for _ in range(attempts):
                 try:
@@ -552,7 +554,11 @@ def upload_mission(client: MissionClient, mission: Mission, *, verify: bool = Fa
         summary["transfers"].append(rep.as_dict())
     if verify:
         for mtype, items in mission_lists(mission):
-            held = client.download(mtype)
+            try:  # a failed read is not a failed upload: say which one it was
+                held = client.download(mtype, attempts=client.opt.attempts + 2)
+            except LinkError as exc:
+                raise LinkError(f"the vehicle accepted the {MISSION_TYPE_NAMES[mtype]} upload, but it could not be "
+                                f"verified: {exc}") from None
             diffs = compare_items(items, held, client.firmware, mtype)
             if diffs:
                 more = f" (and {len(diffs) - 3} more)" if len(diffs) > 3 else ""

@@ -1,11 +1,11 @@
-"""Numba kernels of the optimal planner: leg tables, layered-graph DP, heading refinement,
-and the Dubins *interval* length used by the certified lower bound.
+"""Numba kernels of the optimal planner: leg tables, layered-graph DP, heading refinement.
 
-All lengths here are in metres. ``_dubins`` is this module's own evaluation of the
-six Dubins words (standard circle-centre geometry, written so that rounding can
-only make a length *shorter*: arcs within 1e-9 rad of a full turn count as none),
-so it is safe inside the lower bound; the tests check it against
-``uavmission.dubins.shortest_length``, which the returned legs use.
+Only what is planner-specific lives here. Every two-pose Dubins length comes from
+``uavmission.dubins.kernel`` (``pose_length``; the heading tables use its batched
+``grid_rows``), every interval-to-interval length from ``uavmission.dubins.interval``
+(``interval_one``); this module adds the layered tables over non-uniform, pruned
+partitions (with lazily computed entries), the DP and the refinement. All lengths
+are in metres.
 
 Layered graph: layer i is target i, carrying ``m_i`` states -- headings (upper
 bound) or heading intervals (lower bound), stored flat: layer i owns entries
@@ -13,6 +13,10 @@ bound) or heading intervals (lower bound), stored flat: layer i owns entries
 n-1 joins layer n-1 back to layer 0); its (m_l, m_{l+1}) table is stored flat
 row-major at ``toffs[l]``. ``init`` (m_0) is the cost of reaching layer 0
 (zero, or the leg from a fixed start pose).
+
+Numba's disk cache of this module embeds the kernels it calls and does not notice
+when only ``dubins/kernel.py`` or ``dubins/interval.py`` changes: delete
+``uavmission/**/__pycache__/*.nb[ic]`` after editing those.
 """
 
 from __future__ import annotations
@@ -22,363 +26,14 @@ import math
 import numpy as np
 from numba import njit
 
+from ..dubins.interval import interval_one
+from ..dubins.kernel import grid_rows, pose_length, sincos
 
 TWO_PI = 2.0 * math.pi
-HALF_PI = 0.5 * math.pi
 INF = math.inf
-#: containment tolerance of an angle in an interval (rad): generous on purpose,
-#: accepting a candidate slightly outside can only lower the bound
-ANG_TOL = 1e-9
-#: arcs within this of 2 pi count as 0 (a lower length, so still a valid bound)
-ARC_SNAP = 1e-9
 
-
-@njit(cache=True, inline="always")
-def _mod(x):
-    r = x - TWO_PI * math.floor(x / TWO_PI)
-    if r >= TWO_PI - ARC_SNAP or r < 0.0:
-        r = 0.0
-    return r
-
-
-@njit(cache=True)
-def _dubins(dx, dy, h0, h1, s0, c0, s1, c1):
-    """Shortest unit-radius Dubins length from (0, 0, h0) to (dx, dy, h1), six words."""
-    best = INF
-    # LSL: left circles L0 = (-s0, c0), L1 = (dx - s1, dy + c1), straight along L1 - L0
-    vx = dx - s1 + s0
-    vy = dy + c1 - c0
-    e = math.sqrt(vx * vx + vy * vy)
-    if e <= 1e-9:
-        v = e + _mod(h1 - h0)
-    else:
-        psi = math.atan2(vy, vx)
-        v = _mod(psi - h0) + e + _mod(h1 - psi)
-    if v < best:
-        best = v
-    # RSR: right circles R0 = (s0, -c0), R1 = (dx + s1, dy - c1)
-    vx = dx + s1 - s0
-    vy = dy - c1 + c0
-    e = math.sqrt(vx * vx + vy * vy)
-    if e <= 1e-9:
-        v = e + _mod(h0 - h1)
-    else:
-        psi = math.atan2(vy, vx)
-        v = _mod(h0 - psi) + e + _mod(psi - h1)
-    if v < best:
-        best = v
-    # LSR: L0 -> R1 inner tangent, straight heading angle(v) + atan2(2, l)
-    vx = dx + s1 + s0
-    vy = dy - c1 - c0
-    D2 = vx * vx + vy * vy
-    if D2 >= 4.0 - 1e-12:
-        ell = math.sqrt(max(D2 - 4.0, 0.0))
-        psi = math.atan2(vy, vx) + math.atan2(2.0, ell)
-        v = _mod(psi - h0) + ell + _mod(psi - h1)
-        if v < best:
-            best = v
-    # RSL: R0 -> L1, straight heading angle(v) - atan2(2, l)
-    vx = dx - s1 - s0
-    vy = dy + c1 + c0
-    D2 = vx * vx + vy * vy
-    if D2 >= 4.0 - 1e-12:
-        ell = math.sqrt(max(D2 - 4.0, 0.0))
-        psi = math.atan2(vy, vx) - math.atan2(2.0, ell)
-        v = _mod(h0 - psi) + ell + _mod(h1 - psi)
-        if v < best:
-            best = v
-    # RLR: middle left circle 2 from both right circles, middle arc pi + 2 acos(D / 4)
-    vx = dx + s1 - s0
-    vy = dy - c1 + c0
-    D2 = vx * vx + vy * vy
-    if D2 <= 16.0 + 1e-12:
-        th = math.acos(min(math.sqrt(D2) * 0.25, 1.0))
-        phi = math.atan2(vy, vx) - th
-        p = math.pi + 2.0 * th
-        v = _mod(h0 + HALF_PI - phi) + p + _mod(phi + p - h1 - HALF_PI)
-        if v < best:
-            best = v
-    # LRL
-    vx = dx - s1 + s0
-    vy = dy + c1 - c0
-    D2 = vx * vx + vy * vy
-    if D2 <= 16.0 + 1e-12:
-        th = math.acos(min(math.sqrt(D2) * 0.25, 1.0))
-        phi = math.atan2(vy, vx) + th
-        p = math.pi + 2.0 * th
-        v = _mod(phi - h0 + HALF_PI) + p + _mod(h1 - HALF_PI - phi + p)
-        if v < best:
-            best = v
-    return best
-
-
-@njit(cache=True)
-def dubins_length(x0, y0, h0, x1, y1, h1, rho):
-    """Shortest Dubins length (m) from (x0, y0, h0) to (x1, y1, h1)."""
-    return _dubins((x1 - x0) / rho, (y1 - y0) / rho, h0, h1, math.sin(h0), math.cos(h0),
-                   math.sin(h1), math.cos(h1)) * rho
-
-
-@njit(cache=True, inline="always")
-def leg_length(x0, y0, h0, x1, y1, h1, rho):
-    return dubins_length(x0, y0, h0, x1, y1, h1, rho)
-
-
-@njit(cache=True)
-def dubins_lengths(x0, y0, h0, x1, y1, h1, rho):
-    """``dubins_length`` over 1-d arrays (elementwise)."""
-    n = x0.shape[0]
-    out = np.empty(n)
-    for i in range(n):
-        out[i] = dubins_length(x0[i], y0[i], h0[i], x1[i], y1[i], h1[i], rho)
-    return out
-
-
-@njit(cache=True, inline="always")
-def _in_iv(h, lo, w):
-    """Is heading h in the closed interval [lo, lo + w] (mod 2 pi), with ANG_TOL slack?"""
-    if w >= TWO_PI - ANG_TOL:
-        return True
-    r = h - lo
-    r = r - TWO_PI * math.floor(r / TWO_PI)
-    return r <= w + ANG_TOL or r >= TWO_PI - ANG_TOL
-
-
-@njit(cache=True, inline="always")
-def _in_cone(tx, ty, clo, slo, chi, shi, w):
-    """Is the unit direction t in the interval from (clo, slo) CCW to (chi, shi), width w?
-
-    Cross products with a tolerance of ANG_TOL (erring towards "inside"); the
-    same test as ``_in_iv`` without an atan2.
-    """
-    if w >= TWO_PI - ANG_TOL:
-        return True
-    a = clo * ty - slo * tx          # sin(t - lo)
-    b = tx * shi - ty * chi          # sin(hi - t)
-    if w <= math.pi:
-        if a < -ANG_TOL or b < -ANG_TOL:
-            return False
-        if w <= HALF_PI:             # exclude the antipode of a narrow interval
-            return tx * (clo + chi) + ty * (slo + shi) >= 0.0
-        return True
-    return not (a < -ANG_TOL and b < -ANG_TOL)
-
-
-@njit(cache=True)
-def _free_end(dx, dy, h0, clo, slo, chi, shi, w1):
-    """Shortest unit-radius path from (0, 0, h0) to (dx, dy) whose final heading lies in
-    the interval (clo, slo) -> (chi, shi) of width w1: the free-terminal-heading
-    candidates LS, RS, LR, RL (Bui et al.: a shortest path to a point with free final
-    heading is CS or CC). Returns (length, final heading)."""
-    best = INF
-    bterm = 0.0
-    s0 = math.sin(h0)
-    c0 = math.cos(h0)
-    for side in range(2):            # 0: left circle, 1: right circle
-        if side == 0:
-            cx = -s0
-            cy = c0
-        else:
-            cx = s0
-            cy = -c0
-        vx = dx - cx
-        vy = dy - cy
-        D2 = vx * vx + vy * vy
-        if D2 < 1.0 - 1e-12:
-            # the point is inside this circle: no tangent, and no CC (needs D >= 1)
-            continue
-        D = math.sqrt(D2)
-        ux = vx / D
-        uy = vy / D
-        # C S: tangent from the first circle to the point; e = radius direction at the
-        # tangent point (v's direction turned by -/+ g, cos g = 1/D, sin g = s/D)
-        s = math.sqrt(max(D2 - 1.0, 0.0))
-        cg = 1.0 / D
-        sg = s / D
-        if side == 0:
-            ex = ux * cg + uy * sg
-            ey = uy * cg - ux * sg
-            tx = -ey
-            ty = ex
-        else:
-            ex = ux * cg - uy * sg
-            ey = uy * cg + ux * sg
-            tx = ey
-            ty = -ex
-        if _in_cone(tx, ty, clo, slo, chi, shi, w1):
-            aT = math.atan2(ey, ex)
-            if side == 0:
-                arc = _mod(aT - (h0 - HALF_PI))
-                term = aT + HALF_PI
-            else:
-                arc = _mod((h0 + HALF_PI) - aT)
-                term = aT - HALF_PI
-            ell = arc + s
-            if ell < best:
-                best = ell
-                bterm = term
-        # C C: second circle (opposite turn) tangent to the first, through the point
-        if D <= 3.0 + 1e-12:
-            a = (3.0 + D2) / (2.0 * D)
-            hh = math.sqrt(max(4.0 - a * a, 0.0))
-            for sgi in range(2):
-                sgn = 1.0 if sgi == 0 else -1.0
-                c2x = cx + a * ux - sgn * hh * uy
-                c2y = cy + a * uy + sgn * hh * ux
-                qx = dx - c2x
-                qy = dy - c2y
-                qn = math.sqrt(qx * qx + qy * qy)
-                if qn <= 0.0:
-                    continue
-                qx /= qn
-                qy /= qn
-                if side == 0:
-                    tx = qy
-                    ty = -qx
-                else:
-                    tx = -qy
-                    ty = qx
-                if not _in_cone(tx, ty, clo, slo, chi, shi, w1):
-                    continue
-                a12 = math.atan2(c2y - cy, c2x - cx)
-                a21 = a12 + math.pi
-                ap = math.atan2(qy, qx)
-                if side == 0:
-                    arc1 = _mod(a12 - (h0 - HALF_PI))
-                    arc2 = _mod(a21 - ap)
-                    term = ap - HALF_PI
-                else:
-                    arc1 = _mod((h0 + HALF_PI) - a12)
-                    arc2 = _mod(ap - a21)
-                    term = ap + HALF_PI
-                ell = arc1 + arc2
-                if ell < best:
-                    best = ell
-                    bterm = term
-    return best, bterm
-
-
-@njit(cache=True)
-def interval_solve(x0, y0, lo0, w0, x1, y1, lo1, w1, rho):
-    """(length_m, h0, h1): the interval length and headings attaining it. The length: a lower bound (exact value, up to rounding) of the shortest Dubins path from point
-    (x0, y0) with heading in [lo0, lo0 + w0] to (x1, y1) with heading in [lo1, lo1 + w1].
-
-    Candidates (Manyam, Rathinam et al., the Dubins interval problem): both headings at
-    interval ends (the six words); one end at an interval end and the other free
-    (CS / CC, and the reverse); both free: the straight segment, the single arcs when
-    the points are < 2 rho apart, zero for coincident points whose intervals meet.
-    """
-    dx = (x1 - x0) / rho
-    dy = (y1 - y0) / rho
-    d2 = dx * dx + dy * dy
-    best = INF
-    b0 = lo0
-    b1 = lo1
-    cl0 = math.cos(lo0)
-    sl0 = math.sin(lo0)
-    ch0 = math.cos(lo0 + w0)
-    sh0 = math.sin(lo0 + w0)
-    cl1 = math.cos(lo1)
-    sl1 = math.sin(lo1)
-    ch1 = math.cos(lo1 + w1)
-    sh1 = math.sin(lo1 + w1)
-    # both at interval ends
-    for i in range(2):
-        a = lo0 + (w0 if i == 1 else 0.0)
-        sa = sh0 if i == 1 else sl0
-        ca = ch0 if i == 1 else cl0
-        for j in range(2):
-            b = lo1 + (w1 if j == 1 else 0.0)
-            v = _dubins(dx, dy, a, b, sa, ca, sh1 if j == 1 else sl1, ch1 if j == 1 else cl1)
-            if v < best:
-                best = v
-                b0 = a
-                b1 = b
-            if w1 == 0.0:
-                break
-        if w0 == 0.0:
-            break
-    # start at an end, final heading free
-    if w1 > 0.0:
-        for i in range(2):
-            a = lo0 + (w0 if i == 1 else 0.0)
-            v, tm = _free_end(dx, dy, a, cl1, sl1, ch1, sh1, w1)
-            if v < best:
-                best = v
-                b0 = a
-                b1 = tm
-            if w0 == 0.0:
-                break
-    # final at an end, start free: the reversed path from (p1, b + pi) to p0
-    if w0 > 0.0:
-        for j in range(2):
-            b = lo1 + (w1 if j == 1 else 0.0)
-            v, tm = _free_end(-dx, -dy, b + math.pi, -cl0, -sl0, -ch0, -sh0, w0)
-            if v < best:
-                best = v
-                b0 = tm - math.pi
-                b1 = b
-            if w1 == 0.0:
-                break
-    # both free
-    d = math.sqrt(d2)
-    if d <= 1e-12:
-        if _in_iv(lo1, lo0, w0):
-            best = 0.0
-            b0 = lo1
-            b1 = lo1
-        elif _in_iv(lo0, lo1, w1):
-            best = 0.0
-            b0 = lo0
-            b1 = lo0
-    else:
-        phi = math.atan2(dy, dx)
-        if _in_iv(phi, lo0, w0) and _in_iv(phi, lo1, w1):
-            if d < best:
-                best = d
-                b0 = phi
-                b1 = phi
-        if d <= 2.0 + 1e-12:
-            hh = math.sqrt(max(1.0 - 0.25 * d2, 0.0))
-            nx = -dy / d
-            ny = dx / d
-            for sg in range(2):
-                sgn = 1.0 if sg == 0 else -1.0
-                cx = 0.5 * dx + sgn * hh * nx
-                cy = 0.5 * dy + sgn * hh * ny
-                a0 = math.atan2(-cy, -cx)
-                a1 = math.atan2(dy - cy, dx - cx)
-                # counter-clockwise
-                if _in_iv(a0 + HALF_PI, lo0, w0) and _in_iv(a1 + HALF_PI, lo1, w1):
-                    v = _mod(a1 - a0)
-                    if v < best:
-                        best = v
-                        b0 = a0 + HALF_PI
-                        b1 = a1 + HALF_PI
-                if _in_iv(a0 - HALF_PI, lo0, w0) and _in_iv(a1 - HALF_PI, lo1, w1):
-                    v = _mod(a0 - a1)
-                    if v < best:
-                        best = v
-                        b0 = a0 - HALF_PI
-                        b1 = a1 - HALF_PI
-    return best * rho, b0, b1
-
-
-@njit(cache=True)
-def interval_length(x0, y0, lo0, w0, x1, y1, lo1, w1, rho):
-    """Shortest Dubins length (m) from (x0, y0), heading in [lo0, lo0 + w0], to (x1, y1),
-    heading in [lo1, lo1 + w1] (see ``interval_solve``)."""
-    return interval_solve(x0, y0, lo0, w0, x1, y1, lo1, w1, rho)[0]
-
-
-@njit(cache=True)
-def interval_lengths(x0, y0, lo0, w0, x1, y1, lo1, w1, rho):
-    """``interval_length`` over 1-d arrays (elementwise)."""
-    n = x0.shape[0]
-    out = np.empty(n)
-    for i in range(n):
-        out[i] = interval_length(x0[i], y0[i], lo0[i], w0[i], x1[i], y1[i], lo1[i], w1[i], rho)
-    return out
+#: shortest Dubins length (m) of one leg: the shared kernel's
+leg_length = pose_length
 
 
 # ----------------------------------------------------------------- tables ----
@@ -396,26 +51,22 @@ def table_offsets(offs, n_legs, n):
 
 @njit(cache=True)
 def heading_tables(xs, ys, h, offs, n_legs, rho):
-    """Dubins length tables between the heading sets of consecutive layers."""
+    """Dubins length tables between the heading sets of consecutive layers (the shared
+    kernel's batched rows, sin/cos computed once per heading)."""
     n = xs.shape[0]
     toffs = table_offsets(offs, n_legs, n)
     tab = np.empty(toffs[n_legs])
+    s, c = sincos(h)
     for l in range(n_legs):
         a = l
         b = (l + 1) % n
         ma = offs[a + 1] - offs[a]
         mb = offs[b + 1] - offs[b]
-        dx = (xs[b] - xs[a]) / rho
-        dy = (ys[b] - ys[a]) / rho
-        base = toffs[l]
-        for i in range(ma):
-            ha = h[offs[a] + i]
-            sa = math.sin(ha)
-            ca = math.cos(ha)
-            for j in range(mb):
-                hb = h[offs[b] + j]
-                tab[base + i * mb + j] = _dubins(dx, dy, ha, hb, sa, ca, math.sin(hb),
-                                                 math.cos(hb)) * rho
+        out = tab[toffs[l]:toffs[l] + ma * mb].reshape((ma, mb))
+        ia, ja = offs[a], offs[a + 1]
+        ib, jb = offs[b], offs[b + 1]
+        grid_rows(out, xs[b] - xs[a], ys[b] - ys[a], h[ia:ja], s[ia:ja], c[ia:ja], h[ib:jb],
+                  s[ib:jb], c[ib:jb], rho, 0, ma)
     return tab, toffs
 
 
@@ -472,8 +123,8 @@ def interval_tables(xs, ys, lo, w, offs, n_legs, rho, old_local, old_offs, old_t
                         exact[base + i * mb + j] = 0
                         continue
                 n_exact += 1
-                tab[base + i * mb + j] = interval_length(xs[a], ys[a], lo[ia], w[ia], xs[b], ys[b],
-                                                         lo[jb], w[jb], rho)
+                tab[base + i * mb + j] = interval_one(xs[a], ys[a], lo[ia], w[ia], xs[b], ys[b],
+                                                      lo[jb], w[jb], rho)[0]
     return tab, toffs, exact, n_exact
 
 
@@ -490,7 +141,7 @@ def fix_path(tab, exact, toffs, offs, path, xs, ys, lo, w, n_legs, rho):
         if exact[e] == 0:
             ia = offs[a] + path[a]
             jb = offs[b] + path[b]
-            tab[e] = interval_length(xs[a], ys[a], lo[ia], w[ia], xs[b], ys[b], lo[jb], w[jb], rho)
+            tab[e] = interval_one(xs[a], ys[a], lo[ia], w[ia], xs[b], ys[b], lo[jb], w[jb], rho)[0]
             exact[e] = 1
             cnt += 1
     return cnt

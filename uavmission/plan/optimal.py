@@ -38,6 +38,7 @@ import time
 
 import numpy as np
 
+from ..dubins.interval import interval_lengths, interval_one
 from ..errors import PlanningError
 from . import _optkernels as K
 from .tour import Tour
@@ -263,13 +264,13 @@ def _path_headings(prob: _Problem, part: _Partition, path):
     dep = np.full(n, np.nan)
     for l in range(prob.n_legs):
         i, j = l, (l + 1) % n
-        _, h0, h1 = K.interval_solve(prob.xs[i], prob.ys[i], lo[i], w[i], prob.xs[j], prob.ys[j],
-                                     lo[j], w[j], prob.rho)
+        _, h0, h1 = interval_one(prob.xs[i], prob.ys[i], lo[i], w[i], prob.xs[j], prob.ys[j],
+                                 lo[j], w[j], prob.rho)
         dep[i] = h0
         arr[j] = h1
     if prob.has_start:
-        _, _, h1 = K.interval_solve(prob.sx, prob.sy, prob.sh, 0.0, prob.xs[0], prob.ys[0], lo[0],
-                                    w[0], prob.rho)
+        _, _, h1 = interval_one(prob.sx, prob.sy, prob.sh, 0.0, prob.xs[0], prob.ys[0], lo[0],
+                                w[0], prob.rho)
         arr[0] = h1
     return arr, dep
 
@@ -343,8 +344,8 @@ def _start_costs_intervals(prob: _Problem, part: _Partition) -> np.ndarray:
     if not prob.has_start:
         return np.zeros(m0)
     one = np.ones(m0)
-    return K.interval_lengths(one * prob.sx, one * prob.sy, one * prob.sh, 0 * one,
-                              one * prob.xs[0], one * prob.ys[0], part.lo[:m0], part.w[:m0], prob.rho)
+    return interval_lengths(one * prob.sx, one * prob.sy, one * prob.sh, 0 * one,
+                            one * prob.xs[0], one * prob.ys[0], part.lo[:m0], part.w[:m0], prob.rho)
 
 
 def _angdist(h, lo, w):

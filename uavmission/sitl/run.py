@@ -27,6 +27,7 @@ import numpy as np
 
 from ..errors import InputError, LinkError
 from ..mavlink import mavlink
+from ..pipeline import json_plain
 from .compare import (Variant, format_comparison, naive_mission, straight_length_m, straight_path,
                       target_item_seqs, tour_path)
 from .scenario import Expectations, Scenario, load_scenario
@@ -438,25 +439,11 @@ def run_cli(args) -> int:
         v = res.prepared.variant(res.flown)
         plot_flight(args.plot, *res.track, v.score, v.planned_path)
     if args.json:
-        json.dump(_clean(res.to_dict()), sys.stdout, indent=2)
+        json.dump(json_plain(res.to_dict()), sys.stdout, indent=2)
         sys.stdout.write("\n")
     else:
         print(format_run(res))
     return 0 if res.ok else 1
-
-
-def _clean(obj):
-    if isinstance(obj, dict):
-        return {k: _clean(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_clean(v) for v in obj]
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    if isinstance(obj, np.floating):
-        return _clean(float(obj))
-    if isinstance(obj, np.integer):
-        return int(obj)
-    return obj
 
 
 __all__ = ["Prepared", "RunResult", "Check", "prepare", "run", "format_run", "run_cli"]

@@ -75,20 +75,26 @@ def to_xy(frame, lat, lon) -> np.ndarray:
 
 # --------------------------------------------------------------------------- geometry
 @numba.njit(cache=True)
+def _seg_dist2(x, y, poly, j):  # pragma: no cover - compiled
+    """Squared distance from (x, y) to the segment poly[j]..poly[j+1] (a point if degenerate)."""
+    ax, ay = poly[j, 0], poly[j, 1]
+    dx, dy = poly[j + 1, 0] - ax, poly[j + 1, 1] - ay
+    dd = dx * dx + dy * dy
+    u = 0.0
+    if dd > 0.0:
+        u = ((x - ax) * dx + (y - ay) * dy) / dd
+        u = min(max(u, 0.0), 1.0)
+    ex, ey = ax + u * dx - x, ay + u * dy - y
+    return ex * ex + ey * ey
+
+
+@numba.njit(cache=True)
 def _dist_matrix(px, py, poly, out):  # pragma: no cover - compiled
     """Fill ``out`` (k, m) with point-to-segment distances, point (px, py) to poly[j]..poly[j+1]."""
     k, m = len(px), len(poly) - 1
     for i in range(k):
         for j in range(m):
-            ax, ay = poly[j, 0], poly[j, 1]
-            dx, dy = poly[j + 1, 0] - ax, poly[j + 1, 1] - ay
-            dd = dx * dx + dy * dy
-            u = 0.0
-            if dd > 0.0:
-                u = ((px[i] - ax) * dx + (py[i] - ay) * dy) / dd
-                u = min(max(u, 0.0), 1.0)
-            ex, ey = ax + u * dx - px[i], ay + u * dy - py[i]
-            out[i, j] = math.sqrt(ex * ex + ey * ey)
+            out[i, j] = math.sqrt(_seg_dist2(px[i], py[i], poly, j))
     return out
 
 
@@ -100,15 +106,7 @@ def _dist_min(px, py, poly):  # pragma: no cover - compiled
     for i in range(k):
         best = np.inf
         for j in range(m):
-            ax, ay = poly[j, 0], poly[j, 1]
-            dx, dy = poly[j + 1, 0] - ax, poly[j + 1, 1] - ay
-            dd = dx * dx + dy * dy
-            u = 0.0
-            if dd > 0.0:
-                u = ((px[i] - ax) * dx + (py[i] - ay) * dy) / dd
-                u = min(max(u, 0.0), 1.0)
-            ex, ey = ax + u * dx - px[i], ay + u * dy - py[i]
-            e2 = ex * ex + ey * ey
+            e2 = _seg_dist2(px[i], py[i], poly, j)
             if e2 < best:
                 best = e2
         out[i] = math.sqrt(best)

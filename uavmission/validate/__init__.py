@@ -91,7 +91,8 @@ def validate_mission(mission: Mission, *, radius_m: float | None = None, airspee
     if mission.items:
         out.extend(check_firmware(mission, fw, max_items=max_items, landing_angle_deg=landing_angle_deg))
         f_fly, turns = check_flyability(mission, rho, max_gradient=max_gradient, min_alt_m=min_alt_m,
-                                        max_alt_m=max_alt_m, acceptance_must_be_reached=fw != "ardupilot")
+                                        max_alt_m=max_alt_m, acceptance_must_be_reached=fw != "ardupilot",
+                                        climb_out=fw != "ardupilot")
         out.extend(f_fly)
         out.extend(check_geofence(mission))
         if targets is not None:

@@ -3,9 +3,11 @@
 The path model (documented in docs/parts/validate.md):
 
 * The flown chain is the mission's navigation items with a position, in order
-  (ArduPilot's home item 0 excluded). A take-off completes when its altitude is
-  reached, wherever the aircraft then is, so the chain starts after it; an RTL
-  ends it. Loiters, landings, and the first and last point of the chain are
+  (ArduPilot's home item 0 excluded). An ArduPlane take-off completes when its
+  altitude is reached, wherever the aircraft then is, so the chain starts after
+  it; PX4/generic climb from home towards the take-off position, so with a known
+  home their chain starts with that climb leg and turns at the take-off point. An
+  RTL ends a chain. Loiters, landings, and the first and last point of the chain are
   *free*: the aircraft arrives or leaves on any heading there.
 * **Fly-by reading.** At a waypoint between legs ``a`` (in) and ``b`` (out)
   with heading change Delta, a turn of radius r tangent to both legs starts
@@ -44,12 +46,12 @@ outside its acceptance radius param2), ``duplicate-waypoint``, ``gradient``
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from ..mavlink import mavlink
-from ..mission import Mission, MissionItem
+from ..mission import Mission, MissionItem, orbit_tangent_point
 from .findings import Finding, Turn, error, warning, info
 from .firmware import LANDS, TAKEOFFS, mission_items
 from .structure import GLOBAL_FRAMES, NAV_POSITION, _name
@@ -96,18 +98,28 @@ def _positioned(it: MissionItem) -> bool:
             and abs(it.x) <= 900_000_000 and abs(it.y) <= 1_800_000_000)
 
 
-def flown_chains(mission: Mission) -> list[list[MissionItem]]:
+def flown_chains(mission: Mission, climb_out: bool = False) -> list[list[MissionItem]]:
     """The navigation items the aircraft flies through, split where the path is not
-    a straight-leg sequence (RTL ends a chain)."""
+    a straight-leg sequence (RTL ends a chain).
+
+    ``climb_out`` (PX4/generic, which climb from the launch point towards NAV_TAKEOFF's
+    position): a positioned take-off with a known home starts its chain with the climb
+    leg, home (a copy of the take-off item placed at home) to the take-off position."""
     chains: list[list[MissionItem]] = [[]]
+    home = mission.home
     for it in mission_items(mission):
         if it.command == M.MAV_CMD_NAV_RETURN_TO_LAUNCH:
             chains.append([])
             continue
         if it.command in TAKEOFFS:
             # a take-off completes on altitude: where the aircraft then is is not known
-            # offline, so the chain starts at the next item
+            # offline (ArduPlane ignores its position), so the chain starts at the next item
             chains.append([])
+            if climb_out and home is not None and _positioned(it):
+                from ..mission import degrees_to_int
+                start = replace(it, x=degrees_to_int(home.lat_deg), y=degrees_to_int(home.lon_deg))
+                if _positioned(start):
+                    chains[-1].extend([start, it])
             continue
         if _positioned(it):
             chains[-1].append(it)
@@ -154,7 +166,8 @@ def _chain_geometry(items: list[MissionItem], pts: np.ndarray) -> _Chain:
     turn = np.zeros(k)
     free = np.ones(k, dtype=bool)
     for i in range(1, k - 1):
-        if items[i].command not in TURN_COMMANDS:
+        # a climb-out's take-off point (second in its chain, after home) is turned at like a waypoint
+        if items[i].command not in TURN_COMMANDS and not (i == 1 and items[i].command in TAKEOFFS):
             continue
         u, v = pts[i] - pts[i - 1], pts[i + 1] - pts[i]
         if legs[i - 1] <= 0 or legs[i] <= 0:
@@ -255,35 +268,6 @@ def loiter_radius(it: MissionItem) -> float:
     return float(r) if math.isfinite(r) else 0.0
 
 
-def _orbit_tangent(centre: np.ndarray, r: float, ccw: float, p: np.ndarray, entering: bool) -> np.ndarray | None:
-    """Where a straight leg from (entering) or to (leaving) ``p`` meets the orbit tangentially.
-
-    The orbit is the circle of radius ``r`` round ``centre`` flown counter-clockwise
-    (``ccw`` = +1) or clockwise (-1). On the circle (within the arc fit tolerance)
-    the leg is the orbit's own tangent at ``p``, r long; inside it: None (no tangent).
-    """
-    rel = p - centre
-    d = float(np.hypot(*rel))
-    tol = max(ARC_FIT_M, r * RADIUS_TOL)
-
-    def vel(q):  # direction of travel on the orbit at q
-        v = q - centre
-        return ccw * np.array([-v[1], v[0]]) / r
-
-    if abs(d - r) <= tol:
-        return p + (r if entering else -r) * vel(p)
-    if d < r:
-        return None
-    alpha = math.acos(r / d)
-    base = math.atan2(rel[1], rel[0])
-    for a in (base + alpha, base - alpha):
-        t = centre + r * np.array([math.cos(a), math.sin(a)])
-        leg = (t - p) if entering else (p - t)
-        if float(np.dot(leg, vel(t))) > 0:
-            return t
-    return None  # pragma: no cover - one of the two tangents always matches
-
-
 def _orbit_points(items: list[MissionItem], pts: np.ndarray) -> tuple[list[MissionItem], np.ndarray]:
     """Loiters are flown as orbits of their radius round their position, not as points:
     the leg into a loiter ends where it meets the orbit tangentially, the leg out of it
@@ -300,11 +284,12 @@ def _orbit_points(items: list[MissionItem], pts: np.ndarray) -> tuple[list[Missi
             out_pts.append(pts[j])
             continue
         ccw = -1.0 if r > 0 else 1.0
+        tol = max(ARC_FIT_M, abs(r) * RADIUS_TOL)  # on the circle, to the stored positions' precision
         ends = []
         if j > 0:
-            ends.append(_orbit_tangent(pts[j], abs(r), ccw, pts[j - 1], True))
+            ends.append(orbit_tangent_point(pts[j], abs(r), ccw, pts[j - 1], True, tol))
         if j < k - 1:
-            ends.append(_orbit_tangent(pts[j], abs(r), ccw, pts[j + 1], False))
+            ends.append(orbit_tangent_point(pts[j], abs(r), ccw, pts[j + 1], False, tol))
         ends = [e for e in ends if e is not None] or [pts[j]]
         for e in ends:
             out_items.append(it)
@@ -314,16 +299,18 @@ def _orbit_points(items: list[MissionItem], pts: np.ndarray) -> tuple[list[Missi
 
 def check_flyability(mission: Mission, rho_m: float | None, *, max_gradient: float | None = None,
                      min_alt_m: float | None = None, max_alt_m: float | None = None,
-                     acceptance_must_be_reached: bool = False) -> tuple[list[Finding], list[Turn]]:
+                     acceptance_must_be_reached: bool = False, climb_out: bool = False
+                     ) -> tuple[list[Finding], list[Turn]]:
     """Turn, leg, loiter, gradient and altitude checks. ``rho_m`` None: turn checks skipped.
 
     ``acceptance_must_be_reached``: the firmware completes a waypoint only inside its
     acceptance radius (PX4, generic; ArduPlane also completes on crossing the line
     through the waypoint), so a fly-by turn that passes outside it is reported.
+    ``climb_out``: the take-off is flown from home to its position (see :func:`flown_chains`).
     """
     f: list[Finding] = []
     turns: list[Turn] = []
-    for chain_items in flown_chains(mission):
+    for chain_items in flown_chains(mission, climb_out=climb_out):
         # merge consecutive waypoints closer than DUPLICATE_M (a zero-length leg)
         if len(chain_items) < 2:
             continue

@@ -50,7 +50,15 @@ def load_mission_bytes(data: bytes, source: str, suffix: str = "", path: Path | 
             raise InputError(f"{source}: a pcapng packet capture, not a mission file or tlog")
         if path is None:
             raise InputError(f"{source}: binary data, not a mission file")
-        return _load_tlog(path, source)
+        if suffix == ".tlog":
+            return _load_tlog(path, source)
+        try:  # binary under another name: a tlog, or not a mission file at all
+            return _load_tlog(path, source)
+        except InputError as exc:
+            if "no mission transfer" not in str(exc):
+                raise
+            raise InputError(f"{source}: binary data with no MAVLink mission transfer in it; "
+                             f"not a .plan, WPL or .tlog mission file") from None
     text = decode_text(data, source)
     stripped = text.lstrip()
     if stripped.startswith(("{", "[")) or suffix == ".plan":
