@@ -126,3 +126,27 @@ def test_bad_partitions_are_refused():
         interval_bound(pts, RHO, [uniform_partition(4)] * 3)
     with pytest.raises(PlanningError, match="point 2"):
         interval_bound(pts, RHO, [uniform_partition(4)] * 2 + [np.array([1.0, 0.5])] + [uniform_partition(4)])
+
+
+def test_coincident_points_with_a_fixed_heading_stay_below_feasible_tours():
+    # a point visited twice in a row (duplicate target), one copy with a fixed heading: the
+    # leg between the copies is 0 for every interval holding that heading, so the bound is
+    # <= the tour that keeps the heading (once 2 pi rho too high through a spurious loop)
+    rng = np.random.default_rng(12)
+    for trial in range(40):
+        pts = rng.uniform(-1000, 1000, (5, 2))
+        pts[2] = pts[1]
+        h = rng.uniform(0, TWO_PI, 5)
+        h[2] = h[1]
+        fixed_copy = 1 + trial % 2
+        parts = [uniform_partition(8, offset_rad=rng.uniform(0, 1)) for _ in range(5)]
+        parts[fixed_copy] = float(h[1])
+        b = interval_bound(pts, RHO, parts)
+        tour = float(np.sum(shortest_length(np.column_stack([pts[:-1], h[:-1]]),
+                                            np.column_stack([pts[1:], h[1:]]), RHO)))
+        assert b.value <= tour + 1e-7
+        # and the duplicate costs nothing: every path of the graph without it (the fixed
+        # copy kept) is a path of this graph with a 0 leg added, so the bound is not higher
+        parts2 = parts[:2] + parts[3:] if fixed_copy == 1 else parts[:1] + parts[2:]
+        b2 = interval_bound(np.delete(pts, 2, axis=0), RHO, parts2)
+        assert b.value <= b2.value + 1e-9

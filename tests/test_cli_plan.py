@@ -222,3 +222,23 @@ def test_console_script_one_line_no_traceback(tmp_path, targets):
     assert r.returncode == 2
     assert r.stderr.count("\n") == 1 and "missing.csv" in r.stderr and "Traceback" not in r.stderr
     assert not (tmp_path / "m.plan").exists()
+
+
+@pytest.mark.parametrize("firmware", ["ardupilot", "px4"])
+def test_plan_end_land_validates_clean_by_default(capsys, tmp_path, targets, firmware):
+    # the default approach: 40 m over 40 / tan 4 deg = 572 m, inside PX4's FW_LND_ANG (5 deg,
+    # its feasibility check rejects steeper) -- and no finding of any kind from validate
+    out = tmp_path / "m.plan"
+    code, _, err = run(capsys, "plan", targets, "--airspeed", "22", "--firmware", firmware, "--end", "land",
+                       "--home", "47.397742,8.545594,488", "--time-budget", "2", "-o", out)
+    assert code == 0, err
+    code, stdout, _ = run(capsys, "validate", out, "--airspeed", "22", "--json")
+    doc = json.loads(stdout)
+    assert code == 0 and doc["findings"] == [], doc["findings"]
+    items = json.loads(out.read_text())["mission"]["items"]
+    loiter, land = items[-2], items[-1]
+    assert [loiter["command"], land["command"]] == [M.MAV_CMD_NAV_LOITER_TO_ALT, M.MAV_CMD_NAV_LAND]
+    from pyproj import Geod
+    d = Geod(ellps="WGS84").inv(loiter["params"][5], loiter["params"][4], land["params"][5], land["params"][4])[2]
+    run_m = math.sqrt(d ** 2 - loiter["params"][1] ** 2)     # the tangent from the orbit to touchdown
+    assert math.degrees(math.atan2(loiter["params"][6], run_m)) == pytest.approx(4.0, abs=0.05)

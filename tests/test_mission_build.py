@@ -213,3 +213,80 @@ def test_ardupilot_param2_capped_at_l1_distance():
     m = build(wps, FRAME, v, MissionOptions())
     # L1 = 0.75 * 17 * 22 / pi = 89.29 m < rho: param2 = 89 on every path waypoint
     assert {it.param2 for it in _path_items(m, wps)} == {89.0}
+
+
+# --------------------------------------------------------------------------- climb-out and lead-in
+def _fly_by_fits(p_prev, p, p_next, rho, room_in, room_out):
+    """The fly-by turn at p (legs p_prev->p, p->p_next) of radius rho fits the room it has on
+    each leg (rho tan(delta/2) <= room): the rule written out here, not the validator's."""
+    u, v = p - p_prev, p_next - p
+    delta = abs(math.atan2(u[0] * v[1] - u[1] * v[0], u @ v))
+    if delta >= math.radians(179.0):
+        return False
+    need = rho * math.tan(delta / 2)
+    return need <= room_in * (1 + 1e-6) and need <= room_out * (1 + 1e-6)
+
+
+@pytest.mark.parametrize("firmware", ["px4", "generic"])
+def test_climb_out_never_doubles_back_from_the_default_home(firmware):
+    # no home: it is the first target, and the lead-in start lies 150 m behind it on the first
+    # heading (east); climbing out straight at it (60 m / tan 15 deg = 224 m) would end 74 m
+    # past it and double back
+    tour, wps, m = _mission(firmware, rho=50.0, lead_in_m=150.0)
+    tk = next(it for it in m.items if it.command == M.MAV_CMD_NAV_TAKEOFF)
+    i = m.items.index(tk)
+    home = np.array(FRAME.to_local(m.home.lat_deg, m.home.lon_deg))
+    c, lead, first = _local([tk, m.items[i + 2], m.items[i + 3]])
+    climb = 60.0 / math.tan(math.radians(15.0))
+    assert float(np.hypot(*(c - home))) == pytest.approx(climb, abs=0.05)
+    np.testing.assert_allclose(lead, first - 150.0 * np.array([1.0, 0.0]), atol=0.05)
+    leg = float(np.hypot(*(lead - c)))
+    # both turns (at the climb-out point and at the lead-in start) fit the leg between them
+    u_c = (c - home) / climb
+    u_l = (lead - c) / leg
+    d_c = abs(math.atan2(u_c[0] * u_l[1] - u_c[1] * u_l[0], u_c @ u_l))
+    d_l = abs(math.atan2(-u_l[1], u_l[0]))  # onto the lead-in heading, east
+    assert 50.0 * (math.tan(d_c / 2) + math.tan(d_l / 2)) <= leg
+    assert _fly_by_fits(home, c, lead, 50.0, climb, leg) and _fly_by_fits(c, lead, first, 50.0, leg, 150.0)
+
+
+@pytest.mark.parametrize("firmware", ["ardupilot", "px4"])
+def test_home_behind_a_u_turn_gets_a_dubins_transition(firmware):
+    # home 1.5 km east of the first target, whose path heads east: from the climb-out the
+    # lead-in start lies behind, a U-turn no fly-by can make. The items between take-off and
+    # lead-in follow the shortest Dubins path from the climb-out pose to the lead-in pose.
+    home_xy = np.array([1500.0, 30.0])
+    hlat, hlon = FRAME.to_geodetic(*home_xy)
+    tour, wps, m = _mission(firmware, rho=60.0, home=Home(float(hlat), float(hlon), 400.0))
+    assert m.meta["transition_waypoints"] > 0
+    k_tk = next(k for k, it in enumerate(m.items) if it.command == M.MAV_CMD_NAV_TAKEOFF)
+    k_first = len(m.items) - 1 - len(wps)          # the path waypoints, then RTL
+    between = [it for it in m.items[k_tk + 1:k_first] if it.command == M.MAV_CMD_NAV_WAYPOINT]
+    pts = _local(between)
+    lead = pts[-1]
+    np.testing.assert_allclose(lead, PTS[0] - 5 * 60.0 * np.array([1.0, 0.0]), atol=0.05)
+    climb = 60.0 / math.tan(math.radians(15.0))
+    h_tk = m.meta["takeoff_heading_rad"]
+    c = home_xy + climb * np.array([math.cos(h_tk), math.sin(h_tk)])
+    ref = shortest_path((*c, h_tk), (*lead, 0.0), 60.0)
+    dense = ref.sample(0.5)[:, :2]
+    for p in pts:  # every transition waypoint on the reference path (to the cm of storage)
+        assert float(np.min(np.hypot(*(dense - p).T))) < 0.3
+    # chords of at most the sampling step: each leaves the arc by at most the tolerance (1 m)
+    chords = np.hypot(*np.diff(np.vstack([c, pts]), axis=0).T)
+    arc_chord = 2 * 60.0 * math.sin(wps.step_rad / 2)
+    assert np.all((chords <= arc_chord + 0.05) | (chords > 2 * 60.0))  # arc chords, or straights
+    from uavmission.validate import validate_mission
+    rep = validate_mission(m, radius_m=60.0)
+    assert [f.code for f in rep.findings if f.severity == "error"] == []
+
+
+def test_land_approach_within_px4_glide_slope_and_no_transition_from_the_default_home():
+    tour, wps, m = _mission("px4", end="land", home=HOME, land_heading_rad=0.0)
+    loiter, land = m.items[-2], m.items[-1]
+    c, touch = _local([loiter, land])
+    # the approach leaves the orbit tangentially: horizontal distance sqrt(|C - T|^2 - r^2)
+    run = math.sqrt(float(np.hypot(*(c - touch))) ** 2 - 80.0 ** 2)
+    assert math.degrees(math.atan2(loiter.z - land.z, run)) <= 5.0 - 0.5   # FW_LND_ANG default 5
+    # ArduPilot with the placeholder home (the first target) gets no transition
+    assert _mission("ardupilot")[2].meta["transition_waypoints"] == 0

@@ -169,4 +169,8 @@ def test_property_written_mission_flies_the_plan(xy, rho, firmware, tol):
     ab, bc, ca = np.hypot(*(b - a).T), np.hypot(*(c - b).T), np.hypot(*(a - c).T)
     sel = cross > 1e-9 * ab * bc
     circum = ab[sel] * bc[sel] * ca[sel] / (2 * cross[sel])
-    assert circum.size == 0 or circum.min() >= 0.97 * rho
+    # positions are stored to 1e-7 deg (<= 1.12 cm): on a chord c the sagitta c^2 / (8 rho)
+    # moves by up to 2 x 1.12 cm, and the circumradius by that fraction of rho
+    chord = 0.5 * (ab[sel] + bc[sel])
+    rounding = rho * 0.0224 / (chord ** 2 / (8 * rho))
+    assert circum.size == 0 or np.all(circum >= 0.97 * rho - rounding)

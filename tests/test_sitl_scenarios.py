@@ -60,6 +60,15 @@ def test_scenario_uploads_and_verifies_on_mavsdk_autopilot(path):
     assert all(c.ok is None for c in res.checks if not c.name.startswith("upload"))  # not flown: not measured
 
 
+@pytest.mark.parametrize("name", ["closed_loop", "zigzag_tight", "zurich_zigzag"])
+def test_loiter_ending_scenarios_validate_without_findings(name):
+    # the loiter is entered tangentially at the last target: no turn there to judge
+    pr = prepare(ROOT / "sitl_scenarios" / f"{name}.toml", naive=False)
+    dub = pr.variants[0]
+    assert dub.mission.items[-1].command == mavlink.MAV_CMD_NAV_LOITER_UNLIM
+    assert dub.report.ok and not dub.report.warnings, dub.report.to_table()
+
+
 def test_long_route_has_200_targets_and_fits_the_ardupilot_budget():
     pr = prepare(ROOT / "sitl_scenarios" / "long_route_200.toml")
     assert len(pr.targets) == 200

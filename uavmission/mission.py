@@ -245,6 +245,24 @@ def orbit_tangent_point(centre_xy, r_m: float, ccw: float, p_xy, entering: bool,
     return None  # pragma: no cover - one of the two tangents always matches
 
 
+def _straight_entry_cost(home, h: float, entry, entry_heading_rad: float, climb_m: float, rho_m: float,
+                         after_m: float) -> float | None:
+    """Total turning (rad) of climbing out on ``h`` to C = home + climb_m, flying straight to
+    ``entry`` and turning there onto ``entry_heading_rad``; None when a fly-by turn of radius
+    rho does not fit its legs (rho*tan(delta/2) of each leg it joins)."""
+    c = home + climb_m * _u(h)
+    v = entry - c
+    dist = float(np.hypot(*v))
+    if dist <= 0.0:
+        return None
+    hv = math.atan2(v[1], v[0])
+    dc, de = _wrap(hv - h), _wrap(entry_heading_rad - hv)
+    tc, te = _turn_tan(dc), _turn_tan(de)
+    if rho_m * (tc + te) <= dist and rho_m * tc <= climb_m and rho_m * te <= after_m:
+        return abs(dc) + abs(de)
+    return None
+
+
 def climb_out_heading(home_xy, entry_xy, entry_heading_rad: float, after_m: float, climb_m: float,
                       rho_m: float, direct_rad: float) -> float:
     """Take-off heading (rad) for a climb-out point C = home + climb_m on it (PX4/generic).
@@ -257,35 +275,56 @@ def climb_out_heading(home_xy, entry_xy, entry_heading_rad: float, after_m: floa
 
     ``direct_rad`` (towards the entry point) is kept when it works; otherwise the heading
     (5 deg steps) with the least total turning that works with 20% to spare on rho (so the
-    turns still fit when flown a little wide), else with rho itself; ``direct_rad`` if none does.
+    turns still fit when flown a little wide), else with rho itself; ``direct_rad`` if none does
+    (then :func:`climb_out_transition` joins them).
     """
     home = np.asarray(home_xy, dtype=float)
     entry = np.asarray(entry_xy, dtype=float)
-
-    def cost(h: float, rho: float = rho_m) -> float | None:
-        c = home + climb_m * _u(h)
-        v = entry - c
-        dist = float(np.hypot(*v))
-        if dist <= 0.0:
-            return None
-        hv = math.atan2(v[1], v[0])
-        dc, de = _wrap(hv - h), _wrap(entry_heading_rad - hv)
-        tc, te = _turn_tan(dc), _turn_tan(de)
-        if rho * (tc + te) <= dist and rho * tc <= climb_m and rho * te <= after_m:
-            return abs(dc) + abs(de)
-        return None
-
-    if cost(direct_rad) is not None:
+    if _straight_entry_cost(home, direct_rad, entry, entry_heading_rad, climb_m, rho_m, after_m) is not None:
         return float(direct_rad)
     for rho in (1.2 * rho_m, rho_m):
         best, best_cost = None, math.inf
         for h in np.radians(np.arange(0.0, 360.0, 5.0)):
-            c = cost(float(h), rho)
+            c = _straight_entry_cost(home, float(h), entry, entry_heading_rad, climb_m, rho, after_m)
             if c is not None and c < best_cost - 1e-9:
                 best, best_cost = float(_wrap(float(h))), c
         if best is not None:
             return best
     return float(direct_rad)
+
+
+def climb_out_transition(home_xy, takeoff_heading_rad: float, climb_m: float, entry_xy,
+                         entry_heading_rad: float, rho_m: float, after_m: float, step_rad: float) -> np.ndarray:
+    """Waypoints (k, 4: x, y, heading, signed turn radius + clockwise) joining the climb-out
+    pose (C = home + climb_m on the take-off heading) to the lead-in start on its heading when
+    the straight leg between them cannot be flown (see :func:`climb_out_heading`): the
+    shortest Dubins path between the two poses, arcs cut into chords of at most ``step_rad``,
+    without its two ends. Empty when the straight leg works."""
+    from .dubins import shortest_path
+
+    home = np.asarray(home_xy, dtype=float)
+    entry = np.asarray(entry_xy, dtype=float)
+    if _straight_entry_cost(home, takeoff_heading_rad, entry, entry_heading_rad, climb_m, rho_m,
+                            after_m) is not None:
+        return np.zeros((0, 4))
+    c = home + climb_m * _u(takeoff_heading_rad)
+    path = shortest_path(np.array([c[0], c[1], takeoff_heading_rad]),
+                         np.array([entry[0], entry[1], entry_heading_rad]), rho_m)
+    rows = []
+    for seg in path.segments:
+        if seg.length_m < 1e-6:
+            continue
+        if seg.kind == "S":
+            e = seg.end
+            rows.append((e[0], e[1], e[2], 0.0))
+            continue
+        k = max(1, int(math.ceil(seg.length_m / seg.rho / step_rad - 1e-9)))
+        signed = seg.rho if seg.kind == "R" else -seg.rho
+        for j in range(1, k + 1):
+            q = seg.pose_at(seg.length_m * j / k)
+            rows.append((q[0], q[1], q[2], signed))
+    out = [r for r in rows if math.hypot(r[0] - entry[0], r[1] - entry[1]) >= 1.0]
+    return np.array(out, dtype=float).reshape(-1, 4)
 
 
 def waypoint_altitudes(waypoints, altitude_m: float, target_alt_m=None) -> np.ndarray:
@@ -315,8 +354,9 @@ def build(waypoints, frame, vehicle, options: MissionOptions | None = None, *,
     target_alt_m: per-target altitudes relative to home (NaN: ``options.altitude_m``).
 
     Items (all simple items, MAVLink numbers from pymavlink): [home (ArduPilot)],
-    NAV_TAKEOFF, [DO_CHANGE_SPEED], [lead-in], the sampled NAV_WAYPOINTs with the
-    firmware's hints, then the end ("rtl" / "loiter" / "land").
+    NAV_TAKEOFF, [DO_CHANGE_SPEED], [a Dubins transition from the climb-out where a
+    straight leg to the lead-in cannot be flown], [lead-in], the sampled NAV_WAYPOINTs
+    with the firmware's hints, then the end ("rtl" / "loiter" / "land").
     """
     from .errors import InputError
 
@@ -396,13 +436,28 @@ def build(waypoints, frame, vehicle, options: MissionOptions | None = None, *,
     if vehicle.airspeed_mps is not None:
         add(C.MAV_CMD_DO_CHANGE_SPEED, frame_=MIS, params=(0.0, float(vehicle.airspeed_mps), -1.0, 0.0))
 
+    # ArduPilot's look-ahead: min(rho, L1) for the vehicle's radius (rho of these waypoints)
+    look = min(rho, vehicle.l1_distance_m) if vehicle.l1_distance_m is not None else rho
+    # from the climb-out to the lead-in start: a Dubins transition where a straight leg would
+    # need a turn that does not fit (ArduPlane: assuming it climbs out on h_tk). Only from a
+    # real home: the default one (the first target) is a placeholder
+    transition = np.zeros((0, 4))
+    if opts.home is not None:
+        from .sample import arc_step_rad
+        cap = math.radians(prof.max_arc_step_deg) if prof.max_arc_step_deg else None
+        step = waypoints.step_rad or arc_step_rad(rho, waypoints.tolerance_m, cap)
+        after = lead if lead > 0 else (float(np.hypot(*(xy[1] - xy[0]))) if len(xy) > 1 else rho)
+        transition = climb_out_transition(np.array([hx, hy]), h_tk, climb, first_xy, h0, rho, after, step)
+    for x_, y_, _, r_ in transition:
+        tlat, tlon = frame.to_geodetic(x_, y_)
+        add(C.MAV_CMD_NAV_WAYPOINT, float(tlat), float(tlon), float(alts[0]),
+            params=prof.waypoint_params(float(r_), rho, lookahead=look))
+
     if lead > 0:
         llat, llon = frame.to_geodetic(first_xy[0], first_xy[1])
         add(C.MAV_CMD_NAV_WAYPOINT, float(llat), float(llon), float(alts[0]),
-            params=prof.waypoint_params(0.0, rho, on_path=False))
-
-    # ArduPilot's look-ahead: min(rho, L1) for the vehicle's radius (rho of these waypoints)
-    look = min(rho, vehicle.l1_distance_m) if vehicle.l1_distance_m is not None else rho
+            params=prof.waypoint_params(0.0, rho, on_path=False) if not len(transition)
+            else prof.waypoint_params(0.0, rho, lookahead=look))
     for i in range(len(waypoints)):
         add(C.MAV_CMD_NAV_WAYPOINT, float(lat[i]), float(lon[i]), float(alts[i]),
             params=prof.waypoint_params(float(waypoints.turn_radius[i]), rho, lookahead=look))
@@ -450,6 +505,7 @@ def build(waypoints, frame, vehicle, options: MissionOptions | None = None, *,
 
     info = {"rho_m": rho, "firmware": fw, "waypoints": len(waypoints),
             "targets": int(np.count_nonzero(waypoints.is_target)), "lead_in_m": lead,
+            "transition_waypoints": int(len(transition)),
             "takeoff_heading_rad": h_tk, "end": opts.end}
     if prof.hint == "param2_lookahead":
         info["lookahead_m"] = prof.waypoint_params(0.0, rho, lookahead=look)[1]

@@ -12,7 +12,7 @@ use when they are given a targets file to plan on the fly::
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -89,6 +89,29 @@ def _home(home) -> Home | None:
     return Home(*(float(v) for v in vals))
 
 
+#: a turn (rad) at the last target into the landing orbit beyond which the tour is planned
+#: again to end heading for the orbit (the last target often ends an arc: little room to turn)
+LAND_ENTRY_TURN_RAD = math.radians(10.0)
+
+
+def _landing_entry(mission: Mission, frame, waypoints) -> tuple[float, float] | None:
+    """(heading from the last waypoint to where it joins the landing orbit, |turn| there), rad."""
+    from .mavlink import mavlink
+    from .mission import orbit_tangent_point
+
+    loiter = next((it for it in mission.items if it.command == mavlink.MAV_CMD_NAV_LOITER_TO_ALT), None)
+    if loiter is None or not math.isfinite(loiter.param2) or loiter.param2 == 0:
+        return None
+    centre = np.array([float(v) for v in frame.to_local(loiter.lat_deg, loiter.lon_deg)])
+    last = np.asarray(waypoints.xy[-1], dtype=float)
+    t = orbit_tangent_point(centre, abs(loiter.param2), -1.0 if loiter.param2 > 0 else 1.0, last, True)
+    if t is None:
+        return None
+    h = math.atan2(t[1] - last[1], t[0] - last[0])
+    turn = abs((h - float(waypoints.heading[-1]) + math.pi) % (2 * math.pi) - math.pi)
+    return h, turn
+
+
 def plan_mission(targets: Targets, *, radius_m: float | None = None, airspeed_mps: float | None = None,
                  bank_deg: float | None = None, wind_mps: float = 0.0, l1_period_s: float | None = None,
                  l1_damping: float | None = None, firmware: str = "ardupilot", method: str = "optimal",
@@ -146,21 +169,6 @@ def plan_mission(targets: Targets, *, radius_m: float | None = None, airspeed_mp
         raise InputError(f"{targets.source}: with --closed the last target must not repeat the first "
                          f"({targets.locations[-1]}); the tour returns to it by itself")
 
-    try:
-        tour = plan_tour(points, rho, method=method, start_heading=start_heading_rad,
-                         end_heading=end_heading_rad, closed=closed, time_budget_s=time_budget_s,
-                         gap=gap, progress=progress)
-    except PlanningError as exc:
-        raise PlanningError(f"{targets.source}: {exc}") from None
-    # a Dubins tour is never shorter than the straight lines through its points
-    chord = float(np.sum(np.hypot(*np.diff(points, axis=0).T)))
-    if closed:
-        chord += float(np.hypot(*(points[-1] - points[0])))
-    if not (math.isfinite(tour.length) and tour.length >= chord * (1.0 - 1e-9) - 1e-6):
-        raise PlanningError(f"{targets.source}: the {method} planner returned a tour of {tour.length:g} m, "
-                            f"shorter than the {chord:.1f} m of straight lines through the targets "
-                            f"(turn radius {rho:g} m); not writing it")
-
     options = MissionOptions(altitude_m=float(altitude_m), takeoff_alt_m=takeoff_alt_m,
                              takeoff_pitch_deg=float(takeoff_pitch_deg), takeoff_heading_rad=takeoff_heading_rad,
                              lead_in_m=lead_in_m, end=end, land_heading_rad=land_heading_rad,
@@ -171,16 +179,60 @@ def plan_mission(targets: Targets, *, radius_m: float | None = None, airspeed_mp
         raise InputError(f"max items must be a whole number >= 1, got {max_items}")
     over = overhead_items(prof.name, options, vehicle.airspeed_mps is not None)
     budget = int(limit) - over
-    if budget < min_waypoints(tour):
-        raise PlanningError(
-            f"{targets.source}: the mission needs at least {min_waypoints(tour) + over} items "
-            f"({min_waypoints(tour)} targets + {over} for home/take-off/end) but max items is {int(limit)}")
     step_cap = math.radians(prof.max_arc_step_deg) if prof.max_arc_step_deg else None
-    waypoints = sample_tour(tour, tolerance_m=tolerance_m, max_items=budget, max_step_rad=step_cap)
-    meta = {"method": tour.method, "length_m": tour.length, "lower_bound_m": tour.lower_bound,
-            "gap": tour.gap, "tolerance_m": float(tolerance_m),
-            "max_deviation_m": waypoints.max_deviation_m, "source": targets.source}
-    mission = build(waypoints, frame, vehicle, options, target_alt_m=alt, meta=meta)
+
+    def stage(end_heading, options=options):
+        """Plan the tour (ending on ``end_heading``), sample it and build the mission."""
+        try:
+            tour = plan_tour(points, rho, method=method, start_heading=start_heading_rad,
+                             end_heading=end_heading, closed=closed, time_budget_s=time_budget_s,
+                             gap=gap, progress=progress)
+        except PlanningError as exc:
+            raise PlanningError(f"{targets.source}: {exc}") from None
+        # a Dubins tour is never shorter than the straight lines through its points
+        chord = float(np.sum(np.hypot(*np.diff(points, axis=0).T)))
+        if closed:
+            chord += float(np.hypot(*(points[-1] - points[0])))
+        if not (math.isfinite(tour.length) and tour.length >= chord * (1.0 - 1e-9) - 1e-6):
+            raise PlanningError(f"{targets.source}: the {method} planner returned a tour of {tour.length:g} m, "
+                                f"shorter than the {chord:.1f} m of straight lines through the targets "
+                                f"(turn radius {rho:g} m); not writing it")
+        if budget < min_waypoints(tour):
+            raise PlanningError(
+                f"{targets.source}: the mission needs at least {min_waypoints(tour) + over} items "
+                f"({min_waypoints(tour)} targets + {over} for home/take-off/end) but max items is {int(limit)}")
+        waypoints = sample_tour(tour, tolerance_m=tolerance_m, max_items=budget, max_step_rad=step_cap)
+        meta = {"method": tour.method, "length_m": tour.length, "lower_bound_m": tour.lower_bound,
+                "gap": tour.gap, "tolerance_m": float(tolerance_m),
+                "max_deviation_m": waypoints.max_deviation_m, "source": targets.source}
+        mission = build(waypoints, frame, vehicle, options, target_alt_m=alt, meta=meta)
+        extra = len(mission.items) - int(limit)  # a climb-out transition (mission.climb_out_transition)
+        if extra > 0:
+            if budget - extra < min_waypoints(tour):
+                raise PlanningError(
+                    f"{targets.source}: the mission needs at least {min_waypoints(tour) + over + extra} items "
+                    f"({min_waypoints(tour)} targets + {over} for home/take-off/end + {extra} to turn from "
+                    f"the climb-out onto the lead-in) but max items is {int(limit)}")
+            waypoints = sample_tour(tour, tolerance_m=tolerance_m, max_items=budget - extra, max_step_rad=step_cap)
+            meta["max_deviation_m"] = waypoints.max_deviation_m
+            mission = build(waypoints, frame, vehicle, options, target_alt_m=alt, meta=meta)
+        return tour, waypoints, mission
+
+    tour, waypoints, mission = stage(end_heading_rad)
+    if end == "land" and end_heading_rad is None and not closed:
+        # the landing orbit is placed from home, after the tour: when the last target points
+        # away from it (a near U-turn into the orbit), plan the tour to end heading for it
+        entry = _landing_entry(mission, frame, waypoints)
+        if entry is not None and entry[1] > LAND_ENTRY_TURN_RAD:
+            # the same final approach (it defaults to the take-off heading, which the new tour's
+            # start could move), so the orbit aimed at stays where it is
+            try:
+                again = stage(entry[0], replace(options, land_heading_rad=mission.meta["takeoff_heading_rad"]))
+            except PlanningError:  # e.g. approx, which plans free end headings only: keep the first
+                again = None
+            turn2 = None if again is None else _landing_entry(again[2], frame, again[1])
+            if turn2 is not None and turn2[1] < entry[1]:
+                tour, waypoints, mission = again
     return PlannedMission(targets=targets, frame=frame, points=points, tour=tour, waypoints=waypoints,
                           mission=mission, vehicle=vehicle, warnings=tuple(waypoints.warnings))
 

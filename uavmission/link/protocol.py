@@ -394,7 +394,7 @@ class MissionClient:
         one item, and drops requests that arrive in a burst -- so one request
         in flight, one copy, resent every RTO. If it stays silent twice, the
         previous item is asked for first (a late duplicate request may have set
-        it back by one).
+        it back by one); the resend interval doubles while the vehicle stays silent.
         """
         opt = self.opt
         what = f"{MISSION_TYPE_NAMES.get(mission_type, mission_type)} download"
@@ -496,7 +496,9 @@ class MissionClient:
                 if 0 < walk < count and silent >= 2:
                     request(walk - 1)
                 request_next()
-                next_timer = now + rto.rto
+                # back off while silent: every answered request counts against MAVSDK's limit of 5,
+                # and a late answer on a loaded machine must not be taken for a lost one
+                next_timer = now + min(opt.item_timeout_s, rto.rto * 2 ** min(silent, 4))
 
     # -- clear
     def clear(self, mission_type: int = ALL_TYPES) -> None:

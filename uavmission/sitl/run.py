@@ -17,7 +17,6 @@ such, never as passed.
 from __future__ import annotations
 
 import json
-import math
 import sys
 import time
 from dataclasses import dataclass, field, replace
