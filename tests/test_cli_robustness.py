@@ -75,7 +75,7 @@ CASES = {
     "plan-missing": (["plan", "{i}/nope.csv", *P, *OUT], "no such file"),
     "plan-folder": (["plan", "{i}/folder", *P, *OUT], "directory"),
     "plan-empty": (["plan", "{i}/empty.csv", *P, *OUT], "0 targets"),
-    "plan-binary": (["plan", "{i}/junk.csv", *P, *OUT], "not UTF-8"),
+    "plan-binary": (["plan", "{i}/junk.csv", *P, *OUT], "binary data"),
     "plan-utf16-no-bom": (["plan", "{i}/utf16.csv", *P, *OUT], "binary data"),
     "plan-latin1": (["plan", "{i}/latin1.csv", *P, *OUT], "UTF-8"),
     "plan-lat-123": (["plan", "{i}/badlat.csv", *P, *OUT], "latitude 123"),
@@ -130,13 +130,13 @@ CASES = {
     "validate-min-above-max": (["validate", "{i}/good.plan", "--min-alt", "200", "--max-alt", "100"],
                                "--min-alt 200 is above --max-alt 100"),
     "validate-targets-missing": (["validate", "{i}/good.plan", "--targets", "{i}/nope.csv"], "no such file"),
-    "validate-targets-binary": (["validate", "{i}/good.plan", "--targets", "{i}/junk.csv"], "UTF-8"),
+    "validate-targets-binary": (["validate", "{i}/good.plan", "--targets", "{i}/junk.csv"], "binary data"),
     # ---- sitl score
     "score-missing": (["sitl", "score", "{i}/nope.tlog"], "nope.tlog"),
     "score-folder": (["sitl", "score", "{i}/folder"], "directory"),
     "score-empty": (["sitl", "score", "{i}/empty.plan"], "empty"),
     "score-binary": (["sitl", "score", "{i}/junk.tlog"], "telemetry log"),
-    "score-targets-binary": (["sitl", "score", str(TLOG), "--targets", "{i}/junk.csv"], "UTF-8"),
+    "score-targets-binary": (["sitl", "score", str(TLOG), "--targets", "{i}/junk.csv"], "binary data"),
     "score-plot-folder": (["sitl", "score", str(TLOG), "--plot", "{o}"], "is a directory"),
     "score-plot-folder-missing": (["sitl", "score", str(TLOG), "--plot", "{o}/nodir/p.png"], "does not exist"),
     "score-plot-extension": (["sitl", "score", str(TLOG), "--plot", "{o}/p.jpg"], ".png"),
@@ -146,7 +146,7 @@ CASES = {
     "run-folder": (["sitl", "run", "{i}/folder", "--connect", NOWHERE], "folder"),
     "run-empty-plan": (["sitl", "run", "{i}/empty.plan", "--connect", NOWHERE], "empty file"),
     "run-blank-waypoints": (["sitl", "run", "{i}/blank.waypoints", "--connect", NOWHERE], "empty file"),
-    "run-binary-plan": (["sitl", "run", "{i}/junk.plan", "--connect", NOWHERE], "UTF-8"),
+    "run-binary-plan": (["sitl", "run", "{i}/junk.plan", "--connect", NOWHERE], "binary data"),
     "run-binary-toml": (["sitl", "run", "{i}/junk.toml", "--connect", NOWHERE], "UTF-8"),
     "run-bad-toml": (["sitl", "run", "{i}/bad.toml", "--connect", NOWHERE], "not valid TOML"),
     "run-csv-as-toml": (["sitl", "run", "{i}/targets_as.toml", "--connect", NOWHERE], "not valid TOML"),
@@ -237,3 +237,18 @@ def test_real_processes(inputs, tmp_path):
         assert proc.returncode == 2, (name, stderr)
         assert len(stderr.splitlines()) == 1 and needle in stderr and "Traceback" not in stderr, (name, stderr)
         assert stdout == "" and list(out.iterdir()) == [], name
+
+
+def test_every_reader_takes_the_same_encodings(inputs, tmp_path, capsys):
+    # a .plan saved as UTF-16 with its BOM: validate reads it as plan/upload/sitl do
+    text = (inputs / "good.plan").read_text(encoding="utf-8")
+    u16 = tmp_path / "u16.plan"
+    u16.write_bytes(text.encode("utf-16"))
+    code_v, out_v, err_v = _run(capsys, ["validate", str(u16), "--radius", "80", "--json"])
+    code_u, out_u, err_u = _run(capsys, ["validate", str(inputs / "good.plan"), "--radius", "80", "--json"])
+    assert code_v == code_u == 0, err_v
+    import json
+    assert json.loads(out_v)["findings"] == json.loads(out_u)["findings"]
+    code_p, _, err_p = _run(capsys, ["plan", str(u16), "--radius", "80", "--time-budget", "1",
+                                     "-o", str(tmp_path / "again.plan")])
+    assert code_p == 0, err_p

@@ -157,6 +157,9 @@ def test_unreadable_files(tmp_path):
     with pytest.raises(InputError, match="no such file"):
         read_targets(tmp_path / "none.csv")
     p = write(tmp_path, "bin.csv", b"\x00\x01\x02\xff")
+    with pytest.raises(InputError, match="binary data"):
+        read_targets(p)
+    p = write(tmp_path, "latin1.csv", "lat,lon,name\n47.1,8.1,Z\xfcrich\n".encode("latin-1"))
     with pytest.raises(InputError, match="not UTF-8 text"):
         read_targets(p)
     p = write(tmp_path, "u16.csv", "47.1,8.1\n47.2,8.2\n".encode("utf-16"))

@@ -257,8 +257,13 @@ def test_home_behind_a_u_turn_gets_a_dubins_transition(firmware):
     # lead-in follow the shortest Dubins path from the climb-out pose to the lead-in pose.
     home_xy = np.array([1500.0, 30.0])
     hlat, hlon = FRAME.to_geodetic(*home_xy)
-    tour, wps, m = _mission(firmware, rho=60.0, home=Home(float(hlat), float(hlon), 400.0))
+    # ArduPlane climbs out on its launch heading: the transition needs it given (here west)
+    tk = {"takeoff_heading_rad": math.pi} if firmware == "ardupilot" else {}
+    tour, wps, m = _mission(firmware, rho=60.0, home=Home(float(hlat), float(hlon), 400.0), **tk)
     assert m.meta["transition_waypoints"] > 0
+    if firmware == "ardupilot":  # without it, the mission is as before: no transition
+        plain = _mission(firmware, rho=60.0, home=Home(float(hlat), float(hlon), 400.0))[2]
+        assert plain.meta["transition_waypoints"] == 0
     k_tk = next(k for k, it in enumerate(m.items) if it.command == M.MAV_CMD_NAV_TAKEOFF)
     k_first = len(m.items) - 1 - len(wps)          # the path waypoints, then RTL
     between = [it for it in m.items[k_tk + 1:k_first] if it.command == M.MAV_CMD_NAV_WAYPOINT]

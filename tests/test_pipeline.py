@@ -174,3 +174,27 @@ def test_property_written_mission_flies_the_plan(xy, rho, firmware, tol):
     chord = 0.5 * (ab[sel] + bc[sel])
     rounding = rho * 0.0224 / (chord ** 2 / (8 * rho))
     assert circum.size == 0 or np.all(circum >= 0.97 * rho - rounding)
+
+
+@pytest.mark.parametrize("firmware", ["ardupilot", "px4", "generic"])
+@pytest.mark.parametrize("end", ["rtl", "loiter", "land"])
+def test_random_missions_validate_without_findings(firmware, end):
+    """The seams: take-off / climb-out / lead-in, the path, and the end sequence of planned
+    missions pass the validator (a separate stage with its own flyability rules) with no
+    error or warning, for random targets and homes near and far."""
+    from uavmission.geo import LocalFrame
+    from uavmission.validate import validate_mission
+
+    rng = np.random.default_rng([7, len(firmware), len(end)])
+    f0 = LocalFrame(47.3977, 8.5456)
+    for k in range(4):
+        n = int(rng.integers(3, 7))
+        xy = rng.uniform(-800, 800, (n, 2)) + (rng.uniform(-4000, 4000, 2) if k % 2 else 0.0)
+        lat, lon = f0.to_geodetic(xy[:, 0], xy[:, 1])
+        t = Targets.from_lists(np.atleast_1d(lat), np.atleast_1d(lon), source=f"random{k}")
+        home = (47.3977, 8.5456, 488.0) if end == "land" or k % 3 else None
+        pm = plan_mission(t, airspeed_mps=22.0, firmware=firmware, end=end, home=home, time_budget_s=0.5,
+                          gap=0.02)
+        rep = validate_mission(pm.mission, airspeed_mps=22.0)
+        bad = [f for f in rep.findings if f.severity in ("error", "warning")]
+        assert bad == [], (k, [(f.seq, f.code, f.message) for f in bad])

@@ -543,3 +543,61 @@ def test_loiter_approach_judged_on_the_tangent_leg():
     assert turn.implied_radius_m == pytest.approx(limit, rel=2e-3)
     assert "turn-too-tight" not in codes(ok)
     assert "turn-too-tight" in codes(validate_mission(m, radius_m=1.05 * limit))
+
+
+# --------------------------------------------------------------------------- PX4 climb-out
+def _px4_takeoff(x, y, alt=60.0, pitch=15.0):
+    return wp(0, x, y, alt=alt, cmd=M.MAV_CMD_NAV_TAKEOFF, params=(pitch, 0, 0, 0))
+
+
+def test_px4_climb_out_is_flown_from_home_to_the_take_off_position():
+    # home at the origin, take-off 224 m east (60 m at 15 deg), then the path starts 124 m
+    # back west: the aircraft must reverse at the take-off point
+    climb = 60.0 / math.tan(math.radians(15.0))
+    items = (_px4_takeoff(climb, 0.0), wp(1, 100.0, 0.0), wp(2, 100.0, 600.0))
+    rep = validate_mission(Mission(items=items, firmware="px4", home=HOME), radius_m=50.0)
+    assert [f.seq for f in rep.by_code("turn-too-tight")] == [0]
+    # ArduPlane ignores the take-off position: the same items say nothing about the climb
+    ap = (home_item(),) + tuple(MissionItem.at(k + 1, it.command, it.lat_deg, it.lon_deg, it.z,
+                                               params=it.params) for k, it in enumerate(items))
+    rep = validate_mission(Mission(items=ap, firmware="ardupilot", home=HOME), radius_m=50.0)
+    assert "turn-too-tight" not in codes(rep)
+
+
+def test_px4_climb_ends_where_the_take_off_altitude_is_reached():
+    # the take-off position is 2 km out, but 60 m are reached 224 m out; the path then turns
+    # 90 deg north there: it fits radii up to min(224, 500) / tan(45 deg)
+    climb = 60.0 / math.tan(math.radians(15.0))
+    items = (_px4_takeoff(2000.0, 0.0), wp(1, climb, 500.0), wp(2, climb + 600.0, 500.0))
+    m = Mission(items=items, firmware="px4", home=HOME)
+    ok = validate_mission(m, radius_m=0.97 * climb)
+    turn = next(t for t in ok.turns if t.seq == 0)
+    assert turn.angle_deg == pytest.approx(90.0, abs=0.1)
+    assert turn.implied_radius_m == pytest.approx(climb / math.tan(math.radians(45.0)), rel=2e-3)
+    assert "turn-too-tight" in codes(validate_mission(m, radius_m=1.05 * climb))
+
+
+def test_leaving_a_loiter_is_judged_from_where_the_orbit_is_left():
+    # in along +x to (0, 0), a CCW LOITER_TURNS of radius 100 centred (0, 100) (entered
+    # tangentially there), out to N = (300, 200), then north. The leg to N leaves the orbit
+    # tangentially at T (|T - C| = r, (T - C).(N - T) = 0, travel direction towards N), so
+    # the turn at N is between T->N and north, not between C->N and north.
+    R, C, N = 100.0, (0.0, 100.0), (300.0, 200.0)
+    d = math.hypot(N[0] - C[0], N[1] - C[1])
+    base, alpha = math.atan2(N[1] - C[1], N[0] - C[0]), math.acos(R / d)
+    for a in (base + alpha, base - alpha):
+        t = (C[0] + R * math.cos(a), C[1] + R * math.sin(a))
+        v = (-(t[1] - C[1]), t[0] - C[0])                          # CCW travel direction at t
+        if (N[0] - t[0]) * v[0] + (N[1] - t[1]) * v[1] > 0:
+            T = t
+    h_in = math.atan2(N[1] - T[1], N[0] - T[0])
+    delta = abs(math.pi / 2 - h_in)
+    turns = lambda s: wp(s, C[0], C[1], cmd=M.MAV_CMD_NAV_LOITER_TURNS, params=(2, 0, -R, 0))  # noqa: E731
+    m = mission_from_xy([(-500.0, 0.0), (0.0, 0.0)],
+                        extra=[turns, lambda s: wp(s, *N), lambda s: wp(s, N[0], 1500.0)])
+    rep = validate_mission(m, radius_m=60.0)
+    turn = next(t for t in rep.turns if t.seq == 5)
+    assert turn.angle_deg == pytest.approx(math.degrees(delta), abs=0.1)
+    leg = math.hypot(N[0] - T[0], N[1] - T[1])
+    assert turn.implied_radius_m == pytest.approx(leg / math.tan(delta / 2), rel=2e-3)
+    assert codes(rep) == set()

@@ -300,16 +300,24 @@ def climb_out_transition(home_xy, takeoff_heading_rad: float, climb_m: float, en
     the straight leg between them cannot be flown (see :func:`climb_out_heading`): the
     shortest Dubins path between the two poses, arcs cut into chords of at most ``step_rad``,
     without its two ends. Empty when the straight leg works."""
-    from .dubins import shortest_path
-
     home = np.asarray(home_xy, dtype=float)
     entry = np.asarray(entry_xy, dtype=float)
     if _straight_entry_cost(home, takeoff_heading_rad, entry, entry_heading_rad, climb_m, rho_m,
                             after_m) is not None:
         return np.zeros((0, 4))
     c = home + climb_m * _u(takeoff_heading_rad)
-    path = shortest_path(np.array([c[0], c[1], takeoff_heading_rad]),
-                         np.array([entry[0], entry[1], entry_heading_rad]), rho_m)
+    return dubins_waypoints((c[0], c[1], takeoff_heading_rad), (entry[0], entry[1], entry_heading_rad),
+                            rho_m, step_rad)
+
+
+def dubins_waypoints(q0, q1, rho_m: float, step_rad: float) -> np.ndarray:
+    """The shortest Dubins path from pose q0 to pose q1 (x, y, heading) as waypoints (k, 4:
+    x, y, heading, signed turn radius + clockwise): straights by their end, arcs cut into equal
+    chords of at most ``step_rad``; neither end (nor points within 1 m of q1) included."""
+    from .dubins import shortest_path
+
+    entry = np.asarray(q1, dtype=float)[:2]
+    path = shortest_path(np.asarray(q0, dtype=float), np.asarray(q1, dtype=float), rho_m)
     rows = []
     for seg in path.segments:
         if seg.length_m < 1e-6:
@@ -439,13 +447,14 @@ def build(waypoints, frame, vehicle, options: MissionOptions | None = None, *,
     # ArduPilot's look-ahead: min(rho, L1) for the vehicle's radius (rho of these waypoints)
     look = min(rho, vehicle.l1_distance_m) if vehicle.l1_distance_m is not None else rho
     # from the climb-out to the lead-in start: a Dubins transition where a straight leg would
-    # need a turn that does not fit (ArduPlane: assuming it climbs out on h_tk). Only from a
-    # real home: the default one (the first target) is a placeholder
+    # need a turn that does not fit. PX4/generic fly to NAV_TAKEOFF's position (placed from the
+    # home, given or the default); ArduPlane climbs on its launch heading from its own home, so
+    # only a given home and --takeoff-heading say where its climb ends
+    from .sample import arc_step_rad
+    cap = math.radians(prof.max_arc_step_deg) if prof.max_arc_step_deg else None
+    step = waypoints.step_rad or arc_step_rad(rho, waypoints.tolerance_m, cap)  # arcs of transitions
     transition = np.zeros((0, 4))
-    if opts.home is not None:
-        from .sample import arc_step_rad
-        cap = math.radians(prof.max_arc_step_deg) if prof.max_arc_step_deg else None
-        step = waypoints.step_rad or arc_step_rad(rho, waypoints.tolerance_m, cap)
+    if fw != "ardupilot" or (opts.home is not None and opts.takeoff_heading_rad is not None):
         after = lead if lead > 0 else (float(np.hypot(*(xy[1] - xy[0]))) if len(xy) > 1 else rho)
         transition = climb_out_transition(np.array([hx, hy]), h_tk, climb, first_xy, h0, rho, after, step)
     for x_, y_, _, r_ in transition:
@@ -496,6 +505,23 @@ def build(waypoints, frame, vehicle, options: MissionOptions | None = None, *,
             side = float(u[0] * rel[1] - u[1] * rel[0]) < 0.0  # the side the vehicle comes from
             cw = min((side, not side), key=entry_turn)
         centre = a + (-rho if cw else rho) * _left(h_land)
+        # the last waypoint turns onto the leg to the orbit; where that turn cannot be flown
+        # (the last target heading away: a closed tour, a fixed end heading), a Dubins path
+        # to the approach start on its heading -- a point of the orbit, on its tangent
+        t = orbit_tangent_point(centre, rho, -1.0 if cw else 1.0, last_xy, True)
+        room = float(np.hypot(*(xy[-1] - xy[-2]))) if len(xy) > 1 else 0.0
+        turn = math.pi if t is None else _wrap(math.atan2(t[1] - last_xy[1], t[0] - last_xy[0]) - last_h)
+        # PX4 completes a waypoint only inside its acceptance radius (param2): the fly-by turn
+        # passes rho (sec(delta/2) - 1) from it
+        acc = prof.waypoint_params(float(waypoints.turn_radius[-1]), rho, lookahead=look)[1] \
+            if prof.hint == "param2_acceptance" else 0.0
+        missed = acc > 0 and abs(turn) < math.pi and rho * (1.0 / math.cos(turn / 2.0) - 1.0) > acc
+        if t is None or missed or rho * _turn_tan(turn) > min(room, float(np.hypot(*(t - last_xy)))):
+            for x_, y_, _, r_ in dubins_waypoints((last_xy[0], last_xy[1], last_h), (a[0], a[1], h_land), rho,
+                                                  step):
+                tlat, tlon = frame.to_geodetic(x_, y_)
+                add(C.MAV_CMD_NAV_WAYPOINT, float(tlat), float(tlon), last_alt,
+                    params=prof.waypoint_params(float(r_), rho, lookahead=look))
         alat, alon = frame.to_geodetic(a[0], a[1])
         clat, clon = frame.to_geodetic(centre[0], centre[1])
         add(C.MAV_CMD_DO_LAND_START, float(alat), float(alon), 0.0)

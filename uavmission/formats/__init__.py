@@ -114,6 +114,8 @@ def _decode(data: bytes, name: str) -> str:
         except UnicodeDecodeError as exc:
             raise InputError(f"{name}: not valid UTF-16 text (byte offset {exc.start})") from None
     else:
+        if b"\x00" in data:  # no text has NUL bytes: say binary, not "bad UTF-8 at byte n"
+            raise InputError(f"{name}: binary data (NUL byte at offset {data.index(0)}), not a text file")
         try:
             text = data.decode("utf-8-sig")
         except UnicodeDecodeError as exc:

@@ -98,13 +98,33 @@ def _positioned(it: MissionItem) -> bool:
             and abs(it.x) <= 900_000_000 and abs(it.y) <= 1_800_000_000)
 
 
+def _climb_out(home, it: MissionItem) -> list[MissionItem]:
+    """The climb leg of a positioned take-off as two chain points (copies of the take-off item):
+    home, and where the climb ends -- the take-off position, or short of it where the take-off
+    altitude is reached at its pitch (param1, 15 deg when unset) on the way there."""
+    from pyproj import Geod
+
+    from ..mission import degrees_to_int
+    geod = Geod(ellps="WGS84")
+    az, _, d = geod.inv(home.lon_deg, home.lat_deg, it.lon_deg, it.lat_deg)
+    pitch = it.param1 if math.isfinite(it.param1) and 0 < it.param1 < 90 else 15.0
+    climb = it.z / math.tan(math.radians(pitch)) if math.isfinite(it.z) and it.z > 0 else d
+    start = replace(it, x=degrees_to_int(home.lat_deg), y=degrees_to_int(home.lon_deg))
+    if not _positioned(start):
+        return []
+    if d <= climb * 1.05:
+        return [start, it]
+    lon, lat, _ = geod.fwd(home.lon_deg, home.lat_deg, az, climb)
+    return [start, replace(it, x=degrees_to_int(lat), y=degrees_to_int(lon))]
+
+
 def flown_chains(mission: Mission, climb_out: bool = False) -> list[list[MissionItem]]:
     """The navigation items the aircraft flies through, split where the path is not
     a straight-leg sequence (RTL ends a chain).
 
     ``climb_out`` (PX4/generic, which climb from the launch point towards NAV_TAKEOFF's
     position): a positioned take-off with a known home starts its chain with the climb
-    leg, home (a copy of the take-off item placed at home) to the take-off position."""
+    leg, home to where the climb ends (:func:`_climb_out`; the item is turned at there)."""
     chains: list[list[MissionItem]] = [[]]
     home = mission.home
     for it in mission_items(mission):
@@ -116,10 +136,7 @@ def flown_chains(mission: Mission, climb_out: bool = False) -> list[list[Mission
             # offline (ArduPlane ignores its position), so the chain starts at the next item
             chains.append([])
             if climb_out and home is not None and _positioned(it):
-                from ..mission import degrees_to_int
-                start = replace(it, x=degrees_to_int(home.lat_deg), y=degrees_to_int(home.lon_deg))
-                if _positioned(start):
-                    chains[-1].extend([start, it])
+                chains[-1].extend(_climb_out(home, it))
             continue
         if _positioned(it):
             chains[-1].append(it)

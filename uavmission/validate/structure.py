@@ -60,15 +60,10 @@ FIRMWARE_TYPES = {mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA: "ardupilot", mavlink.MAV_
 
 
 def decode_text(data: bytes, source: str) -> str:
-    """UTF-8 text (a BOM is allowed); anything else is unreadable (InputError)."""
-    if data[:2] in (b"\xff\xfe", b"\xfe\xff") or data[:4] in (b"\xff\xfe\x00\x00", b"\x00\x00\xfe\xff"):
-        raise InputError(f"{source}: UTF-16/32 text; mission files are UTF-8 (save it as UTF-8)")
-    if b"\x00" in data[:4096]:
-        raise InputError(f"{source}: binary data, not a mission text file")
-    try:
-        return data.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        raise InputError(f"{source}: not UTF-8 text (byte {exc.start}: {data[exc.start:exc.start + 1]!r})") from None
+    """UTF-8 (a BOM is allowed) or BOM-marked UTF-16 text, as every reader of the package takes
+    it (``uavmission.formats``); anything else is unreadable (InputError naming the byte)."""
+    from ..formats import _decode
+    return _decode(data, source)
 
 
 def _is_num(v) -> bool:
