@@ -179,3 +179,16 @@ def test_position_off_the_globe_is_a_problem(lat, lon, code):
     assert (m.items[2].x, m.items[2].y) == (round(lat * 1e7), round(lon * 1e7))
     # a non-global frame (MAV_FRAME_MISSION) carries no position: not checked
     assert read_wpl(_lines(GOOD, (1, 0, 2, 178, 0, 22, -1, 0, 123.0, 0, 0, 1)), strict=False)[1] == []
+
+
+@pytest.mark.parametrize("alt", ["3.4028235677973366e+38", "inf", "nan"])
+def test_legacy_rally_altitude_must_fit_a_float32(alt):
+    # found by the fuzz test: a rally altitude just above float32's max cannot go on the wire
+    text = f"RALLY 40.071553\t-105.229401\t{alt}\t40.000000\t0.000000\t0\n"
+    with pytest.raises(InputError, match="line 1: altitude"):
+        read_wpl(text)
+    m, problems = read_wpl(text, strict=False)
+    assert [(p.code, p.line) for p in problems] == [("out-of-range", 1)]
+    from uavmission.mavlink import mavlink as MV
+    m.rally[0].to_message().pack(MV.MAVLink(None, srcSystem=255, srcComponent=190))  # packs
+    assert m.rally[0].z == 0.0

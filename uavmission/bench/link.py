@@ -77,7 +77,9 @@ def run_trial(n_items: int, loss: float, seed: int, *, duplicate: float = 0.05, 
         held = vehicle.successful()
         holds_all = bool(held) and _same(items, held[-1])
         out["vehicle_holds_all"] = holds_all
-        unverified = bool(out["error"]) and "could not be verified" in out["error"]
+        # "accepted but could not be verified" / "unknown: it could not be read back": honest, not a lie
+        unverified = bool(out["error"]) and ("could not be verified" in out["error"]
+                                             or "is unknown" in out["error"])
         out["unverified"] = unverified
         # a lie: success without the mission, or "upload failed" while the vehicle has it all
         out["lie"] = (out["ok"] and not holds_all) or (not out["ok"] and holds_all and not unverified)

@@ -322,6 +322,10 @@ def _read_legacy(lines: list[str], first: int, rally: bool, name: str, firmware:
             p.add("out-of-range", f"line {n + 1}: {lat:g}, {lon:g} is not a latitude/longitude; skipped",
                   line=n + 1, mission_type=RALLY if rally else FENCE)
             continue
+        if rally and not (math.isfinite(vals[2]) and abs(vals[2]) <= FLOAT32_MAX):
+            p.add("out-of-range", f"line {n + 1}: altitude {vals[2]:g} does not fit a float32; using 0",
+                  line=n + 1, mission_type=RALLY)
+            vals[2] = 0.0
         pts.append((n + 1, vals))
     G = mavlink.MAV_FRAME_GLOBAL
     if rally:

@@ -239,6 +239,7 @@ class MissionClient:
         self._serving[mission_type] = msgs
         try:
             last_why = ""
+            known_different = False  # did a settling download show the vehicle holds something else?
             for attempt in range(1, self.opt.attempts + 1):
                 report.attempts = attempt
                 try:
@@ -253,6 +254,7 @@ class MissionClient:
                     held = self.download(mission_type, _settling=attempt < self.opt.attempts)
                 except LinkError as exc:
                     report.notes.append(f"attempt {attempt}: settling download failed: {exc}")
+                    known_different = False
                     continue
                 from .compare import compare_items
                 if not compare_items(items, held, self.firmware, mission_type):
@@ -261,9 +263,14 @@ class MissionClient:
                                         f"{len(items)} items (checked by download)")
                     report.duration_s = self.link.clock() - t0
                     return report
+                known_different = True
                 report.notes.append(f"attempt {attempt}: the vehicle holds {len(held)} items that differ; restarting")
-            raise LinkError(f"{what} failed after {self.opt.attempts} attempts: {last_why}; "
-                            f"the vehicle does not hold the complete mission")
+            if known_different:
+                tail = "the vehicle does not hold the complete mission (checked by download)"
+            else:
+                tail = ("whether the vehicle holds the complete mission is unknown: it could not be read back "
+                        "either; do not fly it before a successful download")
+            raise LinkError(f"{what} failed after {self.opt.attempts} attempts: {last_why}; {tail}")
         except KeyboardInterrupt:
             self._cancel(mission_type)
             raise
