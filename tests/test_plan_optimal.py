@@ -456,3 +456,77 @@ def test_stress_bound_below_independent_near_optima():
         ref = _tour_length_ref(pts, _polish_ref(pts, h, RHO, sweeps=10), RHO)
         assert tour.lower_bound <= ref + 1e-9, (j, n)
         assert tour.length <= ref + 1e-6, (j, n)
+
+
+# ------------------------------------------------------- extreme turn radii ----
+
+def _polyline(pts):
+    return float(np.sum(np.hypot(*np.diff(pts, axis=0).T)))
+
+
+@pytest.mark.parametrize("ratio", [1e-3, 1e-1, 1.0, 10.0, 1e3, 1e5, 1e6])
+def test_turn_radius_across_orders_of_magnitude(ratio):
+    # rho from 1e-3 to 1e6 times the smallest spacing, the same instance at two scales:
+    # every tour is the sum of the shared kernel's lengths for its headings, never shorter
+    # than the straight lines, its bound below it; the problem is scale-invariant
+    # (length(s P, s rho) = s length(P, rho)), so the two certified brackets must overlap
+    base = np.array([[0.0, 0.0], [500.0, 0.0], [500.0, 500.0], [-200.0, 900.0], [-250.0, 300.0]])
+    dmin = float(np.min(np.hypot(*np.diff(base, axis=0).T)))
+    brackets = []
+    for scale in (1.0, 1e-4):
+        pts = base * scale
+        rho = ratio * dmin * scale
+        tour = plan_optimal(pts, rho, time_budget_s=1.0)
+        assert tour.length > 0
+        assert tour.length == pytest.approx(_tour_length_ref(pts, tour.headings, rho), rel=1e-9)
+        assert tour.length >= _polyline(pts) * (1 - 1e-12)
+        assert 0 < tour.lower_bound <= tour.length
+        n = len(pts)
+        if ratio <= 1e-1:
+            # short-radius limit: each leg costs at most its chord plus one turn onto the
+            # chord (<= 2 pi rho), a 2 rho offset, and one turn onto the next heading
+            assert tour.length <= _polyline(pts) + (n - 1) * (4 * math.pi + 2) * rho
+        if ratio >= 1e3:
+            # huge radius: the turns need near-full loops, at least one per corner here
+            assert tour.length >= 0.99 * TWO_PI * rho
+        brackets.append((tour.lower_bound / scale, tour.length / scale))
+    (lo1, hi1), (lo2, hi2) = brackets
+    assert lo1 <= hi2 * (1 + 1e-9) and lo2 <= hi1 * (1 + 1e-9)
+
+
+def test_huge_turn_radius_is_refused_not_a_zero_length_tour():
+    # the kernel resolves positions to ~1e-9 rho: far beyond 1e6 x the spacing the tour
+    # came out 0 m long; now a PlanningError names the supported range
+    pts = np.array([[0.0, 0.0], [500.0, 0.0], [500.0, 500.0]])
+    for rho in (5.1e8, 1e9, 1e12, 1e300):
+        with pytest.raises(PlanningError, match=r"up to 1e\+06 x the distance"):
+            plan_tour(pts, rho, method="optimal")
+    with pytest.raises(PlanningError, match="start_pose and point 0"):
+        plan_optimal(pts, 1e6, start_pose=(0.0, -1e-3, 0.0))
+    with pytest.raises(PlanningError, match="closing leg"):
+        plan_optimal(np.array([[0.0, 0.0], [3e6, 0.0], [1e-4, 0.0]]), 1e6, closed=True)
+    # coincident points stay allowed at any radius
+    assert plan_optimal(np.zeros((3, 2)), 1e12).length == 0.0
+    # the largest supported radius plans a real tour
+    tour = plan_optimal(pts, 5e8, time_budget_s=1.0)
+    assert tour.length == pytest.approx(_tour_length_ref(pts, tour.headings, 5e8), rel=1e-9)
+    assert tour.lower_bound <= tour.length and tour.length >= 0.99 * TWO_PI * 5e8
+
+
+@pytest.mark.parametrize("ratio", [1e-9, 1e-6, 1e-3, 0.1, 0.5])
+def test_approx_at_small_radii_bracketed_by_bound_and_optimal(ratio):
+    # approx needs spacing >= 2 rho: down to rho = 1e-9 x spacing its tour is the kernel's
+    # sum for its headings, the interval bound stays below it and below optimal's tour,
+    # and both tours are within one turn overhead per leg of the straight lines
+    pts = np.array([[0.0, 0.0], [500.0, 0.0], [500.0, 500.0], [-200.0, 900.0], [-250.0, 300.0]])
+    dmin = float(np.min(np.hypot(*np.diff(pts, axis=0).T)))
+    rho = ratio * dmin
+    ap = plan_tour(pts, rho, method="approx")
+    op = plan_tour(pts, rho, method="optimal", time_budget_s=1.0)
+    poly = _polyline(pts)
+    assert ap.length == pytest.approx(_tour_length_ref(pts, ap.headings, rho), rel=1e-9)
+    assert poly * (1 - 1e-12) <= ap.lower_bound <= ap.length
+    assert ap.lower_bound <= op.length * (1 + 1e-12)
+    assert op.lower_bound <= ap.length * (1 + 1e-12)
+    assert op.length <= ap.length * (1 + 1e-12)
+    assert ap.length <= poly + (len(pts) - 1) * (4 * math.pi + 2) * rho

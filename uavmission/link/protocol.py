@@ -220,6 +220,18 @@ class MissionClient:
             self._send_n(msgs[msg.seq], self.opt.copies)
         return True
 
+    def serve_for(self, seconds: float) -> None:
+        """Answer requests for the lists we offered (a vehicle restarting a transfer) for ``seconds``."""
+        deadline = self.link.clock() + seconds
+        while True:
+            left = deadline - self.link.clock()
+            if left <= 0:
+                return
+            msg = self.link.recv(left)
+            if msg is not None and self._from_vehicle(msg):
+                self._note_status(msg)
+                self._serve_request(msg)
+
     def _cancel(self, mission_type: int) -> None:
         ack = mavlink.MAVLink_mission_ack_message(self.ts, self.tc, mavlink.MAV_MISSION_OPERATION_CANCELLED,
                                                   mission_type)
@@ -569,6 +581,14 @@ def upload_mission(client: MissionClient, mission: Mission, *, verify: bool = Fa
                 raise LinkError(f"the vehicle accepted the {MISSION_TYPE_NAMES[mtype]} upload, but it could not be "
                                 f"verified: {exc}") from None
             diffs = compare_items(items, held, client.firmware, mtype)
+            for _ in range(2):
+                if not diffs or len(held) == len(items):
+                    break
+                # a different count right after an accepted upload (MAVSDK's vehicle answered 0 once
+                # under heavy loss): let the vehicle settle, serving any requests, then read again
+                client.serve_for(client.opt.timeout_s)
+                held = client.download(mtype, attempts=client.opt.attempts + 2)
+                diffs = compare_items(items, held, client.firmware, mtype)
             if diffs:
                 more = f" (and {len(diffs) - 3} more)" if len(diffs) > 3 else ""
                 raise VerifyError(f"verify: the {MISSION_TYPE_NAMES[mtype]} read back from the vehicle differs: "

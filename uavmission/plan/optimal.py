@@ -48,6 +48,13 @@ TWO_PI = 2.0 * math.pi
 UB_GRID = 64
 #: consecutive points closer than this (in units of rho) share one heading variable
 GLUE_TOL = 1e-7
+#: the smallest supported distance (units of rho) between the two distinct ends of a leg:
+#: the shared Dubins kernel resolves positions to about 1e-9 rho (DIST_TOL), so closer
+#: ends are indistinguishable from coincident ones (a 500 m leg at rho = 1e12 came out 0 m
+#: long) and between 1e-9 and 1e-6 rho its pose tolerance is a sizeable share of the leg
+#: (lateral offsets of 1e-4 of the spacing at 1e-7 rho were taken as straight lines).
+#: Coincident ends (distance exactly 0) are fine: they share one heading.
+MIN_SPACING = 1e-6
 
 #: the bound's path seeds a new tour when some heading of it is this far (rad) from the tour's
 SEED_DIST = 0.05
@@ -101,6 +108,7 @@ class _Problem:
             self.sx = self.sy = self.sh = 0.0
             self.start_pose = None
         self.n_legs = n if self.closed else n - 1
+        self._check_spacing()
         # heading groups: runs of (numerically) coincident consecutive points
         d = np.hypot(np.diff(self.xs), np.diff(self.ys)) / rho
         starts = [0] + [i + 1 for i in range(n - 1) if d[i] > GLUE_TOL]
@@ -108,6 +116,24 @@ class _Problem:
         self.ge = np.array(starts[1:] + [n], dtype=np.int64) - 1
         self.gfixed = np.array([bool(np.any(~np.isnan(self.fixed[a:b + 1])))
                                 for a, b in zip(self.gs, self.ge)])
+
+    def _check_spacing(self) -> None:
+        """Refuse legs whose distinct ends are closer than MIN_SPACING * rho (see there)."""
+        ends = [(f"points {i} and {i + 1}", self.xs[i], self.ys[i], self.xs[i + 1], self.ys[i + 1])
+                for i in range(self.n - 1)]
+        if self.closed and self.n > 1:
+            ends.append((f"points {self.n - 1} and 0 (closing leg)", self.xs[-1], self.ys[-1],
+                         self.xs[0], self.ys[0]))
+        if self.has_start:
+            ends.append(("start_pose and point 0", self.sx, self.sy, self.xs[0], self.ys[0]))
+        for what, x0, y0, x1, y1 in ends:
+            d = math.hypot(x1 - x0, y1 - y0)
+            if 0.0 < d < MIN_SPACING * self.rho:
+                raise PlanningError(
+                    f"turn radius {self.rho:g} m is too large for {what}, {d:.6g} m apart: the optimal "
+                    f"planner supports turn radii up to {1 / MIN_SPACING:g} x the distance between "
+                    f"distinct consecutive points (here {d / MIN_SPACING:.6g} m); coincident points "
+                    f"(distance 0) are allowed")
 
     def length(self, th) -> float:
         return float(K.tour_length(self.xs, self.ys, th, self.rho, self.closed, self.has_start,
