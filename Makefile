@@ -34,6 +34,7 @@ bench: $(STAMP)
 	$(VENV)/bin/uavmission bench dubins
 	$(VENV)/bin/uavmission bench paper
 	$(VENV)/bin/uavmission bench optimal
+	$(VENV)/bin/uavmission bench link
 
 clean:
 	rm -rf $(VENV) demo_out build *.egg-info

@@ -126,9 +126,9 @@ def test_fence_and_rally_go_up_with_the_mission(vehicle):
     finally:
         link.close()
     assert [t["mission_type"] for t in summary["transfers"]] == ["mission", "fence", "rally"]
-    # MAVSDK's server reports every list it accepted; each must be exactly what we sent
-    ok = vehicle.successful()
-    by_type = {lst[0].mission_type: lst for lst in ok if lst}
+    # MAVSDK's server reports every list it accepted (on its own thread, possibly a
+    # little after the final ACK, so wait for all three); each must be exactly what we sent
+    by_type = vehicle.wait_lists((0, FENCE, RALLY), timeout_s=15)
     assert [held(g) for g in by_type[0]] == [wire(it, i) for i, it in enumerate(mission.items)]
     assert [held(g) for g in by_type[FENCE]] == [wire(it, i, FENCE) for i, it in enumerate(fence)]
     assert [held(g) for g in by_type[RALLY]] == [wire(it, i, RALLY) for i, it in enumerate(rally)]

@@ -120,3 +120,57 @@ def test_mavsdk_lossy_exchange_recovered():
     assert any(t.all_items_seen for t in uploads)
     assert all(_fields(t.items) == _fields(survey_items(20))[:len(t.items)] for t in uploads if t.all_items_seen)
     assert _fields(last_complete_mission(MAVSDK_LOSSY).items) == _fields(survey_items(20))
+
+
+def _junk(n=4000, seed=5):
+    return np.random.default_rng(seed).integers(0, 256, n, dtype=np.uint8).tobytes()
+
+
+def test_directory_is_not_a_tlog(tmp_path):
+    with pytest.raises(InputError, match="is a directory"):
+        list(read_tlog(tmp_path))
+    with pytest.raises(InputError, match="is a directory"):
+        TlogWriter(tmp_path)
+
+
+@pytest.mark.parametrize("name", ["log.bin", "log.tlog", "log.px4log", "log"])
+def test_reader_is_quiet_and_ignores_the_file_name(tmp_path, capfd, name):
+    """A real log under any name is read as a tlog (pymavlink picks a DataFlash reader for .bin,
+    which prints a line per unparseable byte); junk after it yields nothing and prints nothing."""
+    path = tmp_path / name
+    path.write_bytes(SITL.read_bytes() + _junk())
+    got = [(t, m.get_msgId()) for t, m in read_tlog(path)]
+    assert got[:len(walk_frames(SITL))] == walk_frames(SITL)
+    assert [(t.direction, t.count, t.complete) for t in mission_transfers(path)][:2] == \
+        [("upload", 6, True), ("download", 6, True)]
+    cap = capfd.readouterr()
+    assert cap.out == "" and cap.err == ""
+
+
+def _one_line(capfd) -> str:
+    cap = capfd.readouterr()
+    assert cap.out == "", cap.out[:300]
+    err = cap.err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("uavmission: error: ") and "Traceback" not in cap.err, cap.err[:300]
+    return err[0]
+
+
+@pytest.mark.parametrize("name", ["junk.tlog", "junk.bin"])
+def test_validate_junk_binary_is_one_line(tmp_path, capfd, name):
+    from uavmission.cli import main
+    path = tmp_path / name
+    path.write_bytes(_junk())
+    assert main(["validate", str(path)]) == 2
+    assert str(path) in _one_line(capfd)
+    assert sorted(p.name for p in tmp_path.iterdir()) == [name]
+
+
+@pytest.mark.parametrize("name", ["junk.tlog", "junk.bin"])
+def test_sitl_score_junk_binary_is_one_line(tmp_path, capfd, name):
+    from uavmission.cli import main
+    path = tmp_path / name
+    path.write_bytes(_junk())
+    targets = FIXTURES / "link" / "targets4.csv"
+    assert main(["sitl", "score", str(path), "--targets", str(targets)]) == 2
+    assert str(path) in _one_line(capfd)
+    assert sorted(p.name for p in tmp_path.iterdir()) == [name]

@@ -43,6 +43,22 @@ def _same(a, b) -> bool:
     return len(a) == len(b) and not compare_items(a, b, "generic")
 
 
+def _vehicle_holds(vehicle, items, wait_s: float) -> bool:
+    """Whether the vehicle's last accepted mission is ``items``, waiting up to ``wait_s`` for it.
+
+    MAVSDK reports an accepted mission on its own thread, a little after its
+    ACK (later still on a loaded machine), so the truth is polled, not read once.
+    """
+    deadline = time.monotonic() + wait_s
+    while True:
+        held = vehicle.successful()
+        if held and _same(items, held[-1]):
+            return True
+        if time.monotonic() >= deadline:
+            return False
+        time.sleep(0.05)
+
+
 def run_trial(n_items: int, loss: float, seed: int, *, duplicate: float = 0.05, reorder: float = 0.05,
               delay_s: float = 0.0, jitter_s: float = 0.0, verify: bool = True, options=None) -> dict:
     """One upload (+ verify) of ``n_items`` through a relay; the outcome checked against the vehicle."""
@@ -73,9 +89,7 @@ def run_trial(n_items: int, loss: float, seed: int, *, duplicate: float = 0.05, 
             out["error"] = str(exc)
         finally:
             link.close()
-        time.sleep(0.2)  # MAVSDK reports an accepted mission just after its ACK
-        held = vehicle.successful()
-        holds_all = bool(held) and _same(items, held[-1])
+        holds_all = _vehicle_holds(vehicle, items, 5.0 if out["ok"] else 1.0)
         out["vehicle_holds_all"] = holds_all
         # "accepted but could not be verified" / "unknown: it could not be read back": honest, not a lie
         unverified = bool(out["error"]) and ("could not be verified" in out["error"]
@@ -114,9 +128,7 @@ def run_mavsdk_trial(n_items: int, loss: float, seed: int, *, duplicate: float =
             except UavMissionError as exc:
                 out["error"] = str(exc)
             out["seconds"] = round(time.monotonic() - t0, 3)
-            time.sleep(0.2)
-            held = vehicle.successful()
-            out["vehicle_holds_all"] = bool(held) and _same(items, held[-1])
+            out["vehicle_holds_all"] = _vehicle_holds(vehicle, items, 5.0 if out["ok"] else 1.0)
             out["lie"] = (out["ok"] and not out["vehicle_holds_all"]) or (not out["ok"] and out["vehicle_holds_all"])
     return out
 

@@ -102,13 +102,32 @@ def _firmware_of_autopilot(autopilot: int | None) -> str:
     return "generic"
 
 
+def _check_link_outputs(args) -> None:
+    """The URL and output paths (--tlog, -o) are checked before any link or file is opened: exit 2."""
+    from ..link.connection import pymavlink_device
+    from .plan import _check_output
+    pymavlink_device(args.connect, args.baud)
+    outputs = []
+    if getattr(args, "output", None):
+        outputs.append(("-o", args.output, MISSION_SUFFIXES))
+    if getattr(args, "tlog", None):
+        outputs.append(("--tlog", args.tlog, None))
+    for flag, path, suffixes in outputs:
+        _check_output(flag, path, suffixes)
+    if getattr(args, "output", None) and getattr(args, "tlog", None) \
+            and Path(args.output).resolve() == Path(args.tlog).resolve():
+        raise InputError(f"--tlog {args.tlog}: the same file as -o")
+    infile = getattr(args, "file", None)
+    if args.tlog and infile and Path(args.tlog).resolve() == Path(infile).resolve():
+        raise InputError(f"--tlog {args.tlog}: would overwrite the input file")
+
+
 def _open(args):
     """Link + MissionClient after the vehicle's heartbeat."""
     from ..link.connection import Link, signing_key_bytes
     from ..formats.tlog import TlogWriter
     key = signing_key_bytes(args.signing_key) if args.signing_key else None
-    if args.tlog and Path(args.tlog).resolve() == Path(getattr(args, "file", "") or "/nonexistent").resolve():
-        raise InputError(f"--tlog {args.tlog}: would overwrite the input file")
+    _check_link_outputs(args)
     tlog = TlogWriter(args.tlog) if args.tlog else None
     try:
         link = Link(args.connect, source_system=args.source_system, source_component=args.source_component,
@@ -127,6 +146,8 @@ def _open(args):
 
 def _load_mission(args):
     path = Path(args.file)
+    if path.is_dir():
+        raise InputError(f"{path}: is a directory, not a mission or targets file")
     if not path.is_file():
         raise InputError(f"{path}: no such file")
     if path.suffix.lower() in MISSION_SUFFIXES:
@@ -150,8 +171,9 @@ def _emit_json(args, payload: dict) -> None:
 
 def run_upload(args) -> int:
     from ..link.protocol import MissionClient, upload_mission
-    mission, plan_summary = _load_mission(args)
+    _check_link_outputs(args)
     opts = _options(args)
+    mission, plan_summary = _load_mission(args)
     bar = ProgressBar(args.progress or sys.stderr.isatty())
     link, ts, tc = _open(args)
     payload = {"ok": False, "file": args.file, "connect": args.connect}
@@ -182,10 +204,13 @@ def run_download(args) -> int:
     from ..mission import FENCE, MISSION, RALLY, Home, Mission
     from ..link.protocol import MissionClient, MissionResultError
     out = Path(args.output)
+    if out.is_dir():
+        raise InputError(f"-o {out}: is a directory")
     if out.suffix.lower() not in (".plan", ".waypoints", ".txt", ".wpl", ".mission"):
         raise InputError(f"-o {out}: use .plan (QGroundControl) or .waypoints (Mission Planner)")
     if not (out.parent if str(out.parent) else Path(".")).is_dir():
         raise InputError(f"-o {out}: output folder {out.parent} does not exist")
+    _check_link_outputs(args)
     opts = _options(args)
     bar = ProgressBar(args.progress or sys.stderr.isatty())
     link, ts, tc = _open(args)
@@ -234,9 +259,10 @@ def run_clear(args) -> int:
     from ..link.protocol import ALL_TYPES, MissionClient
     from ..mission import FENCE, MISSION, RALLY
     mtype = {"all": ALL_TYPES, "mission": MISSION, "fence": FENCE, "rally": RALLY}[args.type]
+    opts = _options(args)
     link, ts, tc = _open(args)
     try:
-        MissionClient(link, ts, tc, _options(args)).clear(mtype)
+        MissionClient(link, ts, tc, opts).clear(mtype)
     finally:
         link.close()
     _emit_json(args, {"ok": True, "cleared": args.type, "target": {"system": ts, "component": tc}})

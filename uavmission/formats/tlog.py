@@ -48,6 +48,8 @@ class TlogWriter:
         folder = self.path.parent if str(self.path.parent) else Path(".")
         if not folder.is_dir():
             raise InputError(f"{self.path}: output folder {folder} does not exist")
+        if self.path.is_dir():
+            raise InputError(f"{self.path}: is a directory")
         fd, self._tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".tmp", dir=folder)
         self._fh = os.fdopen(fd, "wb")
         self._lock = threading.Lock()
@@ -105,9 +107,15 @@ def attach_tlog(conn, writer: TlogWriter) -> None:
 def read_tlog(path: str | os.PathLike) -> Iterator[tuple[int, object]]:
     """Yield ``(t_us, message)`` for every decodable frame of a tlog, in file order."""
     p = Path(path)
+    if p.is_dir():
+        raise InputError(f"{p}: is a directory, not a tlog file")
     if not p.is_file():
         raise InputError(f"{p}: no such tlog file")
-    conn = mavutil.mavlink_connection(str(p), dialect="ardupilotmega", notimestamps=False)
+    # mavlogfile directly, not mavlink_connection(): that picks its reader by the
+    # file name (a ".bin" would go to the DataFlash reader, which prints a "bad
+    # header" line for every byte it cannot parse); this one parses quietly and
+    # hands junk back as BAD_DATA, which is skipped below.
+    conn = mavutil.mavlogfile(str(p), robust_parsing=True, notimestamps=False)
     try:
         while True:
             msg = conn.recv_match()

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import errno
 import hashlib
+import os
 import re
 import time
 
@@ -22,32 +23,68 @@ GCS_SYSTEM_ID = 255
 GCS_COMPONENT_ID = mavlink.MAV_COMP_ID_MISSIONPLANNER  # 190
 
 
+#: the forms ``--connect`` takes, for error messages
+ACCEPTED_URLS = ("udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT, tcpin:HOST:PORT "
+                 "(or scheme://HOST:PORT), or a serial DEVICE with optional :BAUD or ,BAUD "
+                 "(/dev/ttyUSB0:57600, serial:///dev/ttyUSB0:57600, COM3,115200)")
+
+_NET = ("udpin", "udpout", "udp", "tcp", "tcpin", "udpbcast")
+
+
+def _bad_url(url: str, why: str) -> InputError:
+    return InputError(f"--connect {url}: {why}; expected {ACCEPTED_URLS}")
+
+
+def _host_port(url: str, scheme: str, rest: str) -> str:
+    m = re.match(r"^([^:/]*):(\d+)$", rest)
+    if not m:
+        raise _bad_url(url, f"{scheme} needs HOST:PORT")
+    if not 0 <= int(m.group(2)) <= 65535:
+        raise _bad_url(url, f"port {m.group(2)} is out of range 0..65535")
+    return f"{m.group(1)}:{int(m.group(2))}"
+
+
 def pymavlink_device(url: str, default_baud: int = 57600) -> tuple[str, int]:
-    """``(device, baud)`` for ``mavutil.mavlink_connection`` from a user's URL."""
+    """``(device, baud)`` for ``mavutil.mavlink_connection`` from a user's URL.
+
+    Anything else is refused with :class:`InputError` naming the accepted forms
+    (pymavlink itself would take an unknown ``a:b`` for a UDP address and fail
+    with a bare ``int()`` error, or read an existing file as a log).
+    """
     u = url.strip()
     if not u:
-        raise InputError("--connect: empty connection URL")
-    m = re.match(r"^(udpin|udpout|udp|tcp|tcpin|udpbcast)://(.*)$", u)
+        raise InputError(f"--connect: empty connection URL; expected {ACCEPTED_URLS}")
+    m = re.match(r"^([A-Za-z][A-Za-z0-9+.-]*)://(.*)$", u)
     if m:
         scheme, rest = m.groups()
-        if scheme == "udp":  # MAVSDK's old spelling of "listen on"
-            scheme = "udpin"
-        if not re.match(r"^[^:]*:\d+$", rest):
-            raise InputError(f"--connect {url}: expected {scheme}://HOST:PORT")
-        return f"{scheme}:{rest}", default_baud
-    m = re.match(r"^serial://(.*)$", u)
-    if m:
-        u = m.group(1)
-    m = re.match(r"^(udpin|udpout|udp|tcp|tcpin|udpbcast):(.*)$", u)
-    if m:
-        if not re.match(r"^[^:]*:\d+$", m.group(2)):
-            raise InputError(f"--connect {url}: expected {m.group(1)}:HOST:PORT")
-        return u, default_baud
+        scheme = scheme.lower()
+        if scheme in _NET:
+            if scheme == "udp":  # MAVSDK's old spelling of "listen on"
+                scheme = "udpin"
+            return f"{scheme}:{_host_port(url, scheme + '://', rest)}", default_baud
+        if scheme != "serial":
+            raise _bad_url(url, f"unknown scheme {scheme}://")
+        u = rest
+        if not u:
+            raise _bad_url(url, "serial:// needs a DEVICE")
+    else:
+        m = re.match(r"^([A-Za-z][A-Za-z0-9+.-]*):(.*)$", u)
+        if m and m.group(1).lower() in _NET:
+            scheme = m.group(1).lower()
+            return f"{scheme}:{_host_port(url, scheme + ':', m.group(2))}", default_baud
     # serial: DEVICE[:BAUD] or DEVICE,BAUD
+    device, baud = u, default_baud
     m = re.match(r"^(.*?)[,:](\d+)$", u)
     if m and m.group(1):
-        return m.group(1), int(m.group(2))
-    return u, default_baud
+        device, baud = m.group(1), int(m.group(2))
+    if ":" in device or "," in device:
+        raise _bad_url(url, f"{device!r} is neither a SCHEME:HOST:PORT nor a serial DEVICE[:BAUD]")
+    if baud <= 0:
+        raise _bad_url(url, f"baud rate {baud} must be positive")
+    if os.path.isfile(device):
+        # pymavlink would replay (or even execute) an ordinary file instead of opening a port
+        raise _bad_url(url, f"{device} is an ordinary file, not a serial device")
+    return device, baud
 
 
 def signing_key_bytes(key: str) -> bytes:

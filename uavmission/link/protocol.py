@@ -232,6 +232,11 @@ class MissionClient:
                 self._note_status(msg)
                 self._serve_request(msg)
 
+    def _pause(self) -> None:
+        """The gap between two download requests (MAVSDK's vehicle drops requests in a burst)."""
+        if self.opt.request_gap_s > 0:
+            time.sleep(self.opt.request_gap_s)
+
     def _cancel(self, mission_type: int) -> None:
         ack = mavlink.MAVLink_mission_ack_message(self.ts, self.tc, mavlink.MAV_MISSION_OPERATION_CANCELLED,
                                                   mission_type)
@@ -512,9 +517,21 @@ class MissionClient:
                 self.link.send(list_msg)
                 next_timer = now + opt.item_timeout_s
             else:
+                # MAVSDK's vehicle counts re-sent answers and gives up after 5 in a row, but a
+                # request for the item *after* its last answer is new to it and resets that
+                # count. The vehicle is either still at the item we want (our request was lost)
+                # or one past it (its answer was lost), so ask for the wanted item and then the
+                # next one: in both cases the second request is new to it, and it ends up two on.
+                # After two silent intervals the item before is asked for first as well (a late
+                # duplicate request may have set the vehicle back by one).
                 if 0 < walk < count and silent >= 2:
                     request(walk - 1)
+                    self._pause()
                 request_next()
+                nxt = asked["seq"] + 1
+                if nxt < count:
+                    self._pause()
+                    request(nxt)
                 # back off while silent: every answered request counts against MAVSDK's limit of 5,
                 # and a late answer on a loaded machine must not be taken for a lost one
                 next_timer = now + min(opt.item_timeout_s, rto.rto * 2 ** min(silent, 4))

@@ -95,6 +95,26 @@ class MavsdkVehicle:
                                        f"{[n for n, _ in self.received]}")
                 self._cond.wait(left)
 
+    def wait_lists(self, mission_types, timeout_s: float = 10.0) -> dict[int, list[MissionItem]]:
+        """``{mission_type: items}`` of the last successful list of each type, once all have arrived.
+
+        MAVSDK delivers the incoming-mission callback on its own thread, possibly
+        after the MISSION_ACK went out, so a caller that has just finished an
+        upload waits here (up to ``timeout_s``) rather than reading once.
+        """
+        wanted = {int(t) for t in mission_types}
+        deadline = time.monotonic() + timeout_s
+        with self._cond:
+            while True:
+                got = {lst[0].mission_type: lst for name, lst in self.received if name == "SUCCESS" and lst}
+                if wanted <= set(got):
+                    return {t: got[t] for t in sorted(wanted)}
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    raise TimeoutError(f"MAVSDK vehicle received lists of types {sorted(got)} within "
+                                       f"{timeout_s:g} s, expected {sorted(wanted)}: {[n for n, _ in self.received]}")
+                self._cond.wait(left)
+
     def close(self) -> None:
         if self._mavsdk is not None:
             self._mavsdk.destroy()
