@@ -23,19 +23,8 @@ __all__ = [
     "LinkError", "VerifyError",
 ]
 
-# Stage exports are added as the stages land (kept lazy-free and explicit).
-try:  # noqa: SIM105
-    from .geo import LocalFrame  # noqa: F401
-    __all__.append("LocalFrame")
-except ImportError:  # pragma: no cover - during bring-up only
-    pass
-try:
-    from .dubins import DubinsPath, shortest_length, shortest_path  # noqa: F401
-    __all__ += ["DubinsPath", "shortest_length", "shortest_path"]
-except ImportError:  # pragma: no cover
-    pass
-try:
-    from .plan import Tour, plan_tour  # noqa: F401
-    __all__ += ["Tour", "plan_tour"]
-except ImportError:  # pragma: no cover
-    pass
+from .dubins import DubinsPath, shortest_length, shortest_path  # noqa: E402
+from .geo import LocalFrame  # noqa: E402
+from .plan import Tour, plan_tour  # noqa: E402
+
+__all__ += ["LocalFrame", "DubinsPath", "shortest_length", "shortest_path", "Tour", "plan_tour"]

@@ -517,21 +517,9 @@ class MissionClient:
                 self.link.send(list_msg)
                 next_timer = now + opt.item_timeout_s
             else:
-                # MAVSDK's vehicle counts re-sent answers and gives up after 5 in a row, but a
-                # request for the item *after* its last answer is new to it and resets that
-                # count. The vehicle is either still at the item we want (our request was lost)
-                # or one past it (its answer was lost), so ask for the wanted item and then the
-                # next one: in both cases the second request is new to it, and it ends up two on.
-                # After two silent intervals the item before is asked for first as well (a late
-                # duplicate request may have set the vehicle back by one).
                 if 0 < walk < count and silent >= 2:
                     request(walk - 1)
-                    self._pause()
                 request_next()
-                nxt = asked["seq"] + 1
-                if nxt < count:
-                    self._pause()
-                    request(nxt)
                 # back off while silent: every answered request counts against MAVSDK's limit of 5,
                 # and a late answer on a loaded machine must not be taken for a lost one
                 next_timer = now + min(opt.item_timeout_s, rto.rto * 2 ** min(silent, 4))
@@ -576,6 +564,11 @@ def mission_lists(mission: Mission) -> list[tuple[int, tuple[MissionItem, ...]]]
     return out
 
 
+def verify_read_attempts(options: TransferOptions, n_items: int) -> int:
+    """Whole downloads tried by ``--verify`` for a list of ``n_items``: attempts + 2, plus one per 50 items."""
+    return options.attempts + 2 + n_items // 50
+
+
 def upload_mission(client: MissionClient, mission: Mission, *, verify: bool = False,
                    clear_first: bool = False) -> dict:
     """Upload a Mission's lists (mission, fence, rally); with ``verify`` download and compare each.
@@ -592,8 +585,11 @@ def upload_mission(client: MissionClient, mission: Mission, *, verify: bool = Fa
         summary["transfers"].append(rep.as_dict())
     if verify:
         for mtype, items in mission_lists(mission):
+            # patience in proportion to the list: MAVSDK's vehicle abandons a download after 5
+            # answers for one item, so on a bad link a long read fails somewhere more often
+            reads = verify_read_attempts(client.opt, len(items))
             try:  # a failed read is not a failed upload: say which one it was
-                held = client.download(mtype, attempts=client.opt.attempts + 2)
+                held = client.download(mtype, attempts=reads)
             except LinkError as exc:
                 raise LinkError(f"the vehicle accepted the {MISSION_TYPE_NAMES[mtype]} upload, but it could not be "
                                 f"verified: {exc}") from None
@@ -604,7 +600,7 @@ def upload_mission(client: MissionClient, mission: Mission, *, verify: bool = Fa
                 # a different count right after an accepted upload (MAVSDK's vehicle answered 0 once
                 # under heavy loss): let the vehicle settle, serving any requests, then read again
                 client.serve_for(client.opt.timeout_s)
-                held = client.download(mtype, attempts=client.opt.attempts + 2)
+                held = client.download(mtype, attempts=reads)
                 diffs = compare_items(items, held, client.firmware, mtype)
             if diffs:
                 more = f" (and {len(diffs) - 3} more)" if len(diffs) > 3 else ""
