@@ -9,6 +9,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
 import time
@@ -169,20 +170,14 @@ def _emit_json(args, payload: dict) -> None:
         print(json.dumps(payload, indent=2, default=str))
 
 
-def run_upload(args) -> int:
-    from ..link.protocol import MissionClient, upload_mission
-    _check_link_outputs(args)
-    opts = _options(args)
-    mission, plan_summary = _load_mission(args)
+@contextlib.contextmanager
+def _vehicle_session(args, payload: dict):
+    """Open the progress bar and the link; close both on the way out and print
+    ``--json`` (with the error, when the transfer failed)."""
     bar = ProgressBar(args.progress or sys.stderr.isatty())
     link, ts, tc = _open(args)
-    payload = {"ok": False, "file": args.file, "connect": args.connect}
     try:
-        client = MissionClient(link, ts, tc, opts, firmware=mission.firmware, progress=bar)
-        summary = upload_mission(client, mission, verify=args.verify, clear_first=args.clear)
-        payload.update(summary, ok=True)
-        if plan_summary is not None:
-            payload["plan"] = plan_summary
+        yield link, ts, tc, bar
     except UavMissionError as exc:
         payload["error"] = str(exc)
         _emit_json(args, payload)
@@ -191,6 +186,20 @@ def run_upload(args) -> int:
         bar.close()
         link.close()
     _emit_json(args, payload)
+
+
+def run_upload(args) -> int:
+    from ..link.protocol import MissionClient, upload_mission
+    _check_link_outputs(args)
+    opts = _options(args)
+    mission, plan_summary = _load_mission(args)
+    payload = {"ok": False, "file": args.file, "connect": args.connect}
+    with _vehicle_session(args, payload) as (link, ts, tc, bar):
+        client = MissionClient(link, ts, tc, opts, firmware=mission.firmware, progress=bar)
+        summary = upload_mission(client, mission, verify=args.verify, clear_first=args.clear)
+        payload.update(summary, ok=True)
+        if plan_summary is not None:
+            payload["plan"] = plan_summary
     if not args.json:
         parts = [f"{t['count']} {t['mission_type']} items" for t in payload["transfers"] if t["direction"] == "upload"]
         settled = any(t.get("settled_by_download") for t in payload["transfers"])
@@ -212,10 +221,8 @@ def run_download(args) -> int:
         raise InputError(f"-o {out}: output folder {out.parent} does not exist")
     _check_link_outputs(args)
     opts = _options(args)
-    bar = ProgressBar(args.progress or sys.stderr.isatty())
-    link, ts, tc = _open(args)
     payload = {"ok": False, "connect": args.connect, "output": str(out)}
-    try:
+    with _vehicle_session(args, payload) as (link, ts, tc, bar):
         firmware = args.firmware or _firmware_of_autopilot(getattr(link, "autopilot", None))
         client = MissionClient(link, ts, tc, opts, firmware=firmware, progress=bar)
         items = client.download(MISSION)
@@ -240,14 +247,6 @@ def run_download(args) -> int:
         write_mission(str(out), mission)
         payload.update(ok=True, items=len(items), fence=len(fence), rally=len(rally), firmware=firmware,
                        target={"system": ts, "component": tc}, notes=notes)
-    except UavMissionError as exc:
-        payload["error"] = str(exc)
-        _emit_json(args, payload)
-        raise
-    finally:
-        bar.close()
-        link.close()
-    _emit_json(args, payload)
     if not args.json:
         print(f"downloaded {payload['items']} mission items"
               + (f", {payload['fence']} fence, {payload['rally']} rally" if args.all else "")
