@@ -25,7 +25,7 @@ the planning radius at the L1 distance itself (rho = 4 zeta^2 * L1/(4 zeta^2) = 
 whenever the L1 limit dominates). The recorded ArduPlane SITL flights
 (``shared/data/sitl/flights``) flew a rho = 80 m plan (L1 = 79 m there) with every
 target within 4.2 m, while a rho = 23 m (bank-only) plan missed by up to 5.6 m and
-deviated 54 m from the plan; see docs/parts/bench-mission.md.
+deviated 54 m from the plan; see BENCHMARKS.md ("Mission defaults for ArduPlane").
 
 Planar conventions: metres, seconds, degrees only where a name says ``_deg``.
 """
