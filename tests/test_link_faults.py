@@ -3,7 +3,7 @@
 The truth is the vehicle's own view (MAVSDK's incoming-mission callback), not
 the client's report. ``make test`` runs the stress cases small and seeded;
 ``make stress`` (UAVMISSION_STRESS=full) runs 100 trials each (results in
-docs/parts/bench-link.md).
+BENCHMARKS.md, "mission upload").
 """
 
 from __future__ import annotations
@@ -110,7 +110,7 @@ def test_moderate_loss_with_duplicates_and_reordering():
 @pytest.mark.parametrize("n_full,n_small,loss", [(700, 120, 0.2), (200, 60, 0.3)], ids=["700@20%", "200@30%"])
 def test_heavy_loss_completes_and_verifies(n_full, n_small, loss):
     # small form: 2 seeded trials, at least one must verify (thread timing makes a seeded run
-    # only nearly reproducible); full form: the goal, >= 95 of 100 (see docs/parts/bench-link.md)
+    # only nearly reproducible); full form: the goal, >= 95 of 100 (see BENCHMARKS.md, "mission upload")
     trials = stress_size(2, 100)
     n = stress_size(n_small, n_full)
     results = [run_trial(n, loss, seed=100 + k) for k in range(trials)]
@@ -121,3 +121,42 @@ def test_heavy_loss_completes_and_verifies(n_full, n_small, loss):
     ok = sum(r["ok"] for r in results)
     need = 1 if trials == 2 else int(0.95 * trials)
     assert ok >= need, [r["error"] for r in results if not r["ok"]]
+
+
+def test_restarted_download_keeps_what_earlier_attempts_received():
+    # no single download attempt gets every item: the first loses everything from item 30 on (MAVSDK's
+    # vehicle gives up on it), the later ones always lose item 5; only the union of attempts is complete
+    items = survey_items(60)
+    vport = free_udp_port()
+    down_parser = mavlink.MAVLink(None)
+    state = {"on": False, "phase": 1, "lost_high": False}
+    passed = {1: set(), 2: set()}
+
+    def split_attempts(d, data):
+        if not state["on"]:
+            return False
+        mid = mavlink_msgid(data)
+        if d == "up" and mid == mavlink.MAVLINK_MSG_ID_MISSION_REQUEST_LIST and state["lost_high"]:
+            state["phase"] = 2
+        if d != "down" or mid != mavlink.MAVLINK_MSG_ID_MISSION_ITEM_INT:
+            return False
+        seqs = [m.seq for m in down_parser.parse_buffer(data) or []]
+        if state["phase"] == 1 and any(s >= 30 for s in seqs):
+            state["lost_high"] = True
+            return True
+        if state["phase"] == 2 and 5 in seqs:
+            return True
+        passed[state["phase"]].update(seqs)
+        return False
+
+    with MavsdkVehicle(vport) as vehicle, LossyRelay(vport, drop_filter=split_attempts) as relay:
+        with Link(f"udpout:127.0.0.1:{relay.port}") as link:
+            ts, tc = link.wait_vehicle(10)
+            client = MissionClient(link, ts, tc, TransferOptions(timeout_s=0.5))
+            client.upload(items)
+            assert compare_items(items, vehicle.wait_mission(), "generic") == []
+            state["on"] = True
+            held = client.download(attempts=4)
+    assert state["phase"] == 2                                   # the download was restarted
+    assert set(range(60)) - passed[1] and set(range(60)) - passed[2]  # neither attempt alone had all
+    assert compare_items(items, held, "generic") == []           # the union is the vehicle's mission

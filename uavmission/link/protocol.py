@@ -35,7 +35,7 @@ MISSION_ITEM_INT (or MISSION_ITEM) -> our MISSION_ACK ACCEPTED.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import astuple, dataclass, field, replace
 from typing import Callable, Sequence
 
 from ..errors import LinkError, VerifyError
@@ -149,6 +149,12 @@ class _Rto:
         if self.srtt is None:
             return self.cap
         return min(self.cap, max(self.min, self.srtt + 4 * self.rttvar))
+
+
+def _same_item(a: MissionItem, b: MissionItem) -> bool:
+    """Field-for-field equality of two reads of one item (NaN equals NaN; ``current`` is vehicle state)."""
+    fa, fb = astuple(replace(a, current=0)), astuple(replace(b, current=0))
+    return all(u == v or (u != u and v != v) for u, v in zip(fa, fb))
 
 
 class _AttemptFailed(Exception):
@@ -394,14 +400,20 @@ class MissionClient:
     # -- download
     def download(self, mission_type: int = MISSION, _settling: bool = False,
                  attempts: int | None = None) -> list[MissionItem]:
-        """Read the vehicle's list of ``mission_type`` items (retrying the whole read ``attempts`` times)."""
+        """Read the vehicle's list of ``mission_type`` items (retrying the whole read ``attempts`` times).
+
+        Items received in a failed attempt are kept for the next one (while the
+        vehicle announces the same count and re-sends them unchanged), so a
+        restarted read only has to receive the items still missing.
+        """
         last = None
         if attempts is None:
             attempts = 1 if _settling else self.opt.attempts
+        keep: dict = {}
         try:
             for _ in range(attempts):
                 try:
-                    return self._download_once(mission_type)
+                    return self._download_once(mission_type, keep)
                 except _AttemptFailed as failed:
                     last = failed.why
         except KeyboardInterrupt:
@@ -410,17 +422,25 @@ class MissionClient:
         raise LinkError(f"{MISSION_TYPE_NAMES.get(mission_type, mission_type)} download failed after "
                         f"{attempts} attempt{'s' if attempts > 1 else ''}: {last}")
 
-    def _download_once(self, mission_type: int) -> list[MissionItem]:
+    def _download_once(self, mission_type: int, keep: dict | None = None) -> list[MissionItem]:
         """One download, stop-and-wait: request the next item when the previous one arrived.
 
         MAVSDK's vehicle answers a request only for seq <= its position (and an
         answer moves its position to seq + 1), gives up after 5 re-requests of
         one item, and drops requests that arrive in a burst -- so one request
-        in flight, one copy, resent every RTO. If it stays silent twice, the
-        previous item is asked for first (a late duplicate request may have set
-        it back by one); the resend interval doubles while the vehicle stays silent.
+        in flight, one copy, resent every RTO, walking every seq in order (also
+        through items already held: the vehicle must pass them). If it stays
+        silent twice, the previous item is asked for first (a late duplicate
+        request may have set it back by one); the resend interval doubles while
+        the vehicle stays silent. ``keep`` carries the items received so far
+        from one attempt to the next (same count); when the vehicle is silent
+        on an item we already hold, the next seq is asked for instead: if the
+        answer was lost the vehicle is already there (no re-request counted
+        against its limit of 5), and if our request was lost it ignores a seq
+        beyond its position, so the one after asks for the held item again.
         """
         opt = self.opt
+        keep = {} if keep is None else keep
         what = f"{MISSION_TYPE_NAMES.get(mission_type, mission_type)} download"
         list_msg = mavlink.MAVLink_mission_request_list_message(self.ts, self.tc, mission_type)
         self.link.send(list_msg)
@@ -429,9 +449,10 @@ class MissionClient:
         next_timer = now + opt.item_timeout_s
         count = None
         got: dict[int, MissionItem] = {}
-        walk = 0  # the next seq to ask for
+        walk = 0  # the next seq to ask for (the vehicle's position as far as we know)
         rto = self._rto_download = getattr(self, "_rto_download", None) or _Rto(opt.item_timeout_s)
         asked = {"seq": None, "t": 0.0, "again": False}
+        hop = [False]  # the last request was for the seq after a held item the vehicle was silent on
 
         def request(seq: int) -> None:
             self.link.send(mavlink.MAVLink_mission_request_int_message(self.ts, self.tc, seq, mission_type))
@@ -440,13 +461,13 @@ class MissionClient:
             else:
                 asked.update(seq=seq, t=self.link.clock(), again=False)
 
-        def request_next() -> None:
-            nonlocal walk
-            while walk < count and walk in got and walk_skip[0]:
-                walk += 1
-            request(walk if walk < count else next(q for q in range(count) if q not in got))
+        def target() -> int:
+            # walk every seq in order; past the end, the lowest hole (seq <= the vehicle's position)
+            return walk if walk < count else next(q for q in range(count) if q not in got)
 
-        walk_skip = [True]  # False while re-walking from 0 after the vehicle restarted its side
+        def request_next() -> None:
+            hop[0] = False
+            request(target())
 
         def finish():
             ack = mavlink.MAVLink_mission_ack_message(self.ts, self.tc, mavlink.MAV_MISSION_ACCEPTED, mission_type)
@@ -470,35 +491,40 @@ class MissionClient:
                 elif mtype == "MISSION_COUNT":
                     if count is None or msg.count != count:
                         count = int(msg.count)
-                        got.clear()
-                        walk, walk_skip[0] = 0, True
+                        if keep.get("count") != count:
+                            keep.clear()
+                            keep.update(count=count, items={})
+                        got = keep["items"]  # items of an earlier attempt at the same count
+                        walk = 0
                         silent, last_heard = 0, now
-                        if count == 0:
+                        if count == 0 or len(got) == count:
                             return finish()
                         request_next()
                         next_timer = now + rto.rto
-                    elif got:
+                    else:
                         # a new COUNT mid-transfer: the vehicle restarted its side (a duplicated or
                         # resent REQUEST_LIST) and answers nothing beyond its position: walk from 0
-                        walk, walk_skip[0] = 0, False
+                        walk = 0
                         request_next()
                         next_timer = now + rto.rto
                 elif mtype in ("MISSION_ITEM_INT", "MISSION_ITEM") and count is not None:
                     if 0 <= msg.seq < count:
+                        item = MissionItem.from_message(msg)
                         fresh = msg.seq not in got
+                        if not fresh and not _same_item(got[msg.seq], item):
+                            # the vehicle's list changed since that item was read: start over
+                            got.clear()
+                            fresh = True
                         if asked["seq"] == msg.seq and not asked["again"] and fresh:
                             rto.sample(now - asked["t"])
                         if fresh:
-                            got[msg.seq] = MissionItem.from_message(msg)
+                            got[msg.seq] = item
                             self._report_progress("download", len(got), count)
                         if len(got) == count:
                             return finish()
-                        if msg.seq >= walk:
+                        if msg.seq >= walk or msg.seq == asked["seq"]:
                             walk = msg.seq + 1
-                            if fresh or not walk_skip[0]:
-                                silent, last_heard = 0, now
-                            if walk >= count or walk in got:
-                                walk_skip[0] = True
+                            silent, last_heard = 0, now
                             if opt.request_gap_s > 0:
                                 time.sleep(opt.request_gap_s)
                             request_next()
@@ -517,9 +543,15 @@ class MissionClient:
                 self.link.send(list_msg)
                 next_timer = now + opt.item_timeout_s
             else:
-                if 0 < walk < count and silent >= 2:
-                    request(walk - 1)
-                request_next()
+                s = target()
+                if not hop[0] and s in got and s + 1 < count:
+                    # silent on an item we hold: ask for the next one (see the docstring)
+                    request(s + 1)
+                    hop[0] = True
+                else:
+                    if 0 < walk < count and silent >= 2 and not hop[0]:
+                        request(walk - 1)
+                    request_next()
                 # back off while silent: every answered request counts against MAVSDK's limit of 5,
                 # and a late answer on a loaded machine must not be taken for a lost one
                 next_timer = now + min(opt.item_timeout_s, rto.rto * 2 ** min(silent, 4))
