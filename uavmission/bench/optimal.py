@@ -105,6 +105,15 @@ def _warm_up() -> None:
     plan_tour(pts, PAPER_RHO_M, method="approx", lower_bound=False)
 
 
+def _write_row(out, fam: str, n: int, row: dict) -> None:
+    """One table line of the text report."""
+    ratio = f"{row['avg_approx_over_optimal']:.4f}" if "avg_approx_over_optimal" in row else "-"
+    out.write(f"{fam:>6} {n:>4} {row['certified']:>3}/{row['instances']:<3} "
+              f"{100 * row['avg_gap']:>9.4f} {100 * row['max_gap']:>9.4f} {ratio:>10} "
+              f"{row['time_s_median']:>7.3f} {row['time_s_max']:>7.3f} {row['cpu_s_median']:>9.3f}\n")
+    out.flush()
+
+
 def run(args: argparse.Namespace) -> int:
     if args.instances < 1:
         raise InputError(f"--instances must be >= 1, got {args.instances}")
@@ -134,21 +143,13 @@ def run(args: argparse.Namespace) -> int:
         for n in sizes:
             row = measure(fam, n, args.instances, args.seed, args.gap, args.time_budget)
             rows.append(row)
-            ratio = f"{row['avg_approx_over_optimal']:.4f}" if "avg_approx_over_optimal" in row else "-"
-            out.write(f"{fam:>6} {n:>4} {row['certified']:>3}/{row['instances']:<3} "
-                      f"{100 * row['avg_gap']:>9.4f} {100 * row['max_gap']:>9.4f} {ratio:>10} "
-                      f"{row['time_s_median']:>7.3f} {row['time_s_max']:>7.3f} {row['cpu_s_median']:>9.3f}\n")
-            out.flush()
+            _write_row(out, fam, n, row)
     big = []
     for n in large:
         for fam in fams:
             row = measure(fam, n, args.large_instances, args.seed, args.gap, args.time_budget)
             big.append(row)
-            ratio = f"{row['avg_approx_over_optimal']:.4f}" if "avg_approx_over_optimal" in row else "-"
-            out.write(f"{fam:>6} {n:>4} {row['certified']:>3}/{row['instances']:<3} "
-                      f"{100 * row['avg_gap']:>9.4f} {100 * row['max_gap']:>9.4f} {ratio:>10} "
-                      f"{row['time_s_median']:>7.3f} {row['time_s_max']:>7.3f} {row['cpu_s_median']:>9.3f}\n")
-            out.flush()
+            _write_row(out, fam, n, row)
     if args.json:
         doc = {"benchmark": "optimal", "rho_m": PAPER_RHO_M, "seed": args.seed, "gap": args.gap,
                "time_budget_s": args.time_budget, "rows": rows, "large": big,

@@ -7,9 +7,8 @@ near-optimal planner (heading-grid DP + refinement + adaptive interval bound).
 
 from __future__ import annotations
 
-import numpy as np
-
 from ..errors import PlanningError
+from ._checks import checked_instance
 from .tour import Tour
 
 METHODS = ("approx", "optimal")
@@ -34,20 +33,7 @@ def plan_tour(points, rho: float, method: str = "approx", *, lower_bound: bool =
     closed: return to point 0 at the end (heading continuous there).
     progress: optional callable(fraction_done: float, message: str).
     """
-    pts = np.asarray(points, dtype=float)
-    if pts.ndim != 2 or pts.shape[1] != 2:
-        raise PlanningError(f"points must have shape (n, 2), got {pts.shape}")
-    if len(pts) < 1:
-        raise PlanningError("at least one point is needed")
-    if not np.all(np.isfinite(pts)):
-        bad = int(np.flatnonzero(~np.all(np.isfinite(pts), axis=1))[0])
-        raise PlanningError(f"point {bad} is not finite: {pts[bad].tolist()}")
-    try:
-        rho = float(rho)
-    except (TypeError, ValueError):
-        raise PlanningError(f"turn radius must be a number, got {rho!r}") from None
-    if not np.isfinite(rho) or rho <= 0:
-        raise PlanningError(f"turn radius must be a finite number > 0, got {rho}")
+    pts, rho = checked_instance(points, rho)
     kwargs = dict(lower_bound=lower_bound, intervals=intervals, start_pose=start_pose,
                   start_heading=start_heading, end_heading=end_heading, closed=closed,
                   progress=progress)

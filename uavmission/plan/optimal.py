@@ -41,6 +41,7 @@ import numpy as np
 from ..dubins.interval import interval_lengths, interval_one
 from ..errors import PlanningError
 from . import _optkernels as K
+from ._checks import checked_instance
 from .tour import Tour
 
 TWO_PI = 2.0 * math.pi
@@ -410,18 +411,7 @@ def plan_optimal(points, rho, gap=1e-3, time_budget_s=10.0, lower_bound=True, in
     progress: callable(fraction_done, message), called once per refinement round.
     """
     t0 = time.perf_counter()
-    pts = np.asarray(points, dtype=float)
-    if pts.ndim != 2 or pts.shape[1] != 2 or len(pts) < 1:
-        raise PlanningError(f"points must have shape (n, 2) with n >= 1, got {pts.shape}")
-    if not np.all(np.isfinite(pts)):
-        bad = int(np.flatnonzero(~np.all(np.isfinite(pts), axis=1))[0])
-        raise PlanningError(f"point {bad} is not finite: {pts[bad].tolist()}")
-    try:
-        rho = float(rho)
-    except (TypeError, ValueError):
-        raise PlanningError(f"turn radius must be a number, got {rho!r}") from None
-    if not (math.isfinite(rho) and rho > 0):
-        raise PlanningError(f"turn radius must be a finite number > 0, got {rho}")
+    pts, rho = checked_instance(points, rho)
     try:
         gap = float(gap)
         time_budget_s = float(time_budget_s)
