@@ -166,6 +166,16 @@ CASES = {
                                 "mission file"),
     "run-mission-radius-negative": (["sitl", "run", "{i}/good.plan", "--connect", NOWHERE, "--radius", "-5"],
                                     "turn radius"),
+    # ---- bench link
+    "link-windows-words": (["bench", "link", "--mode", "speed", "--windows", "a"], "--windows"),
+    "link-windows-0": (["bench", "link", "--mode", "speed", "--windows", "0"], "--windows"),
+    "link-lookaheads-words": (["bench", "link", "--mode", "speed", "--lookaheads", "x"], "--lookaheads"),
+    "link-losses-one": (["bench", "link", "--mode", "faults", "--losses", "1"], "--losses"),
+    "link-losses-nan": (["bench", "link", "--mode", "faults", "--losses", "nan"], "--losses"),
+    "link-delays-negative": (["bench", "link", "--mode", "speed", "--delays-ms", "-5"], "--delays-ms"),
+    "link-items-0": (["bench", "link", "--items", "0"], "--items"),
+    "link-trials-0": (["bench", "link", "--mode", "faults", "--trials", "0"], "--trials"),
+    "link-json-folder": (["bench", "link", "--json", "{o}"], "is a directory"),
     # ---- bench paper
     "paper-instances-0": (["bench", "paper", "--instances", "0"], "--instances"),
     "paper-intervals-huge": (["bench", "paper", "--intervals", "100000"], "--intervals"),

@@ -114,6 +114,12 @@ def test_heavy_loss_completes_and_verifies(n_full, n_small, loss):
     trials = stress_size(2, 100)
     n = stress_size(n_small, n_full)
     results = [run_trial(n, loss, seed=100 + k) for k in range(trials)]
+    secs = sorted(r["seconds"] for r in results if r["ok"])
+    print(f"\nstress {n} items @ {loss:.0%}: {sum(r['ok'] for r in results)}/{trials} verified, "
+          f"{sum(r['unverified'] for r in results)} unverified, {sum(r['lie'] for r in results)} lies, "
+          f"{sum(bool(r.get('settled')) for r in results)} settled by download; seconds median "
+          f"{secs[len(secs) // 2] if secs else float('nan'):.1f} max {secs[-1] if secs else float('nan'):.1f}; "
+          f"errors {[r['error'] for r in results if not r['ok']]}")
     lies = [r for r in results if r["lie"]]
     assert not lies, lies                         # never success for a partial mission, never a false failure
     for r in results:                             # every failure says what is known
@@ -123,11 +129,29 @@ def test_heavy_loss_completes_and_verifies(n_full, n_small, loss):
     assert ok >= need, [r["error"] for r in results if not r["ok"]]
 
 
+def _upload_then_read(items, drop_filter, state, options, attempts, read_loss=None):
+    """Upload ``items`` to MAVSDK's vehicle through a clean relay, then read them back.
+
+    For the read, ``state["on"]`` is set (the ``drop_filter`` starts acting) and
+    the relay's random loss becomes ``read_loss`` (up, down) when given.
+    """
+    vport = free_udp_port()
+    with MavsdkVehicle(vport) as vehicle, LossyRelay(vport, drop_filter=drop_filter, seed=11) as relay:
+        with Link(f"udpout:127.0.0.1:{relay.port}") as link:
+            ts, tc = link.wait_vehicle(10)
+            client = MissionClient(link, ts, tc, options)
+            client.upload(items)
+            assert compare_items(items, vehicle.wait_mission(), "generic") == []
+            if read_loss is not None:
+                relay.loss = {"up": read_loss[0], "down": read_loss[1]}
+            state["on"] = True
+            return client.download(attempts=attempts)
+
+
 def test_restarted_download_keeps_what_earlier_attempts_received():
     # no single download attempt gets every item: the first loses everything from item 30 on (MAVSDK's
     # vehicle gives up on it), the later ones always lose item 5; only the union of attempts is complete
     items = survey_items(60)
-    vport = free_udp_port()
     down_parser = mavlink.MAVLink(None)
     state = {"on": False, "phase": 1, "lost_high": False}
     passed = {1: set(), 2: set()}
@@ -149,14 +173,128 @@ def test_restarted_download_keeps_what_earlier_attempts_received():
         passed[state["phase"]].update(seqs)
         return False
 
-    with MavsdkVehicle(vport) as vehicle, LossyRelay(vport, drop_filter=split_attempts) as relay:
-        with Link(f"udpout:127.0.0.1:{relay.port}") as link:
-            ts, tc = link.wait_vehicle(10)
-            client = MissionClient(link, ts, tc, TransferOptions(timeout_s=0.5))
-            client.upload(items)
-            assert compare_items(items, vehicle.wait_mission(), "generic") == []
-            state["on"] = True
-            held = client.download(attempts=4)
+    held = _upload_then_read(items, split_attempts, state, TransferOptions(timeout_s=0.5), attempts=4)
     assert state["phase"] == 2                                   # the download was restarted
     assert set(range(60)) - passed[1] and set(range(60)) - passed[2]  # neither attempt alone had all
     assert compare_items(items, held, "generic") == []           # the union is the vehicle's mission
+
+
+def _requests(data: bytes, parser) -> list[int]:
+    return [m.seq for m in parser.parse_buffer(data) or [] if m.get_type() == "MISSION_REQUEST_INT"]
+
+
+def test_mavsdk_vehicle_download_rules_the_client_relies_on():
+    # the counterpart's behaviour the windowed download is built on (README "The protocol"): it answers
+    # any seq at or below its position, ignores seqs beyond it, and ends the transfer on the sixth request
+    # in a row for one seq, after which only MISSION_REQUEST_LIST starts a new one
+    items = survey_items(20)
+    vport = free_udp_port()
+    with MavsdkVehicle(vport) as vehicle, Link(f"udpout:127.0.0.1:{vport}") as link:
+        ts, tc = link.wait_vehicle(10)
+        MissionClient(link, ts, tc, TransferOptions()).upload(items)
+        vehicle.wait_mission()
+
+        def answers(wait):
+            got, end = [], time.monotonic() + wait
+            while time.monotonic() < end:
+                m = link.recv(max(0.0, end - time.monotonic()))
+                if m is not None and m.get_type() in ("MISSION_ITEM_INT", "MISSION_COUNT"):
+                    got.append(m.seq if m.get_type() == "MISSION_ITEM_INT" else "COUNT")
+            return got
+
+        def ask(*seqs, wait=0.3):  # the items answered (the vehicle also repeats its COUNT until a request)
+            for s in seqs:
+                link.send(mavlink.MAVLink_mission_request_int_message(ts, tc, s, 0))
+            return [a for a in answers(wait) if a != "COUNT"]
+
+        link.send(mavlink.MAVLink_mission_request_list_message(ts, tc, 0))
+        assert "COUNT" in answers(0.3)
+        assert ask(0, 1, 2, 3, 4, 5, 6, 7) == list(range(8))   # a burst, answered in order
+        assert ask(10) == []                                    # beyond its position (8)
+        assert ask(3, 4) == [3, 4]                              # at or below it, and it moves back
+        assert ask(7) == []                                     # now beyond (5)
+        assert ask(5, 5, 5, 5, 5) == [5] * 5                   # five in a row are answered
+        assert ask(5) == [] and ask(6) == []                    # the sixth ends the transfer
+        link.send(mavlink.MAVLink_mission_request_list_message(ts, tc, 0))
+        assert "COUNT" in answers(0.3)
+
+
+def test_lossy_download_never_makes_the_vehicle_end_its_transfer():
+    # MAVSDK's vehicle ends a download on the sixth request in a row for one seq (test above). Every
+    # round of the client asks for at least two different seqs, so even at 30 % loss the requests that
+    # reach the vehicle never repeat one seq six times in a row, and one attempt reads all 150 items
+    import random
+    items = survey_items(150)
+    up_parser = mavlink.MAVLink(None)
+    rng = random.Random(5)
+    state = {"on": False}
+    arrived: list[int] = []
+
+    def lossy_up(d, data):
+        if not state["on"] or d != "up":
+            return False
+        if rng.random() < 0.3:
+            up_parser.parse_buffer(data)
+            return True
+        arrived.extend(_requests(data, up_parser))
+        return False
+
+    held = _upload_then_read(items, lossy_up, state, TransferOptions(), attempts=1, read_loss=(0.0, 0.3))
+    assert compare_items(items, held, "generic") == []
+    runs, longest = 1, 1
+    for a, b in zip(arrived, arrived[1:]):
+        runs = runs + 1 if a == b else 1
+        longest = max(longest, runs)
+    assert len(arrived) > len(items) and longest < 6, longest
+
+
+def test_download_restarts_a_vehicle_whose_transfer_ended_within_one_attempt():
+    # everything we send is lost for 3 s after item 40 arrives: MAVSDK's vehicle ends its idle transfer
+    # (2.5 s) and then answers no request; one attempt must see that, restart it with
+    # MISSION_REQUEST_LIST and finish with the items it already holds
+    items = survey_items(80)
+    down_parser, up_parser = mavlink.MAVLink(None), mavlink.MAVLink(None)
+    state = {"on": False, "cut_until": None, "counts": 0}
+
+    def outage(d, data):
+        if not state["on"]:
+            return False
+        now = time.monotonic()
+        if d == "down":
+            msgs = down_parser.parse_buffer(data) or []
+            if state["cut_until"] is None and any(m.get_type() == "MISSION_ITEM_INT" and m.seq == 40 for m in msgs):
+                state["cut_until"] = now + 3.0
+            state["counts"] += sum(m.get_type() == "MISSION_COUNT" for m in msgs)
+            return False
+        up_parser.parse_buffer(data)
+        return state["cut_until"] is not None and now < state["cut_until"]
+
+    held = _upload_then_read(items, outage, state, TransferOptions(timeout_s=5.0), attempts=1)
+    assert state["cut_until"] is not None and state["counts"] >= 2  # the vehicle started a second transfer
+    assert compare_items(items, held, "generic") == []
+
+
+def test_download_that_never_gets_one_item_ends_with_that_item_named():
+    # every answer for item 7 is lost while the vehicle answers all the others: rounds keep getting
+    # answers, but no progress -- the attempt must still end, naming the item (and not hang)
+    import signal
+    items = survey_items(30)
+    down_parser = mavlink.MAVLink(None)
+    state = {"on": False}
+
+    def lose_item_7(d, data):
+        if not state["on"] or d != "down" or mavlink_msgid(data) != mavlink.MAVLINK_MSG_ID_MISSION_ITEM_INT:
+            return False
+        return any(m.seq == 7 for m in down_parser.parse_buffer(data) or [])
+
+    def hung(*_):
+        raise TimeoutError("the download did not end")
+
+    old = signal.signal(signal.SIGALRM, hung)
+    signal.alarm(60)
+    try:
+        with pytest.raises(LinkError, match="download failed after 2 attempts: no item 7 from the vehicle"):
+            _upload_then_read(items, lose_item_7, state, TransferOptions(timeout_s=0.5), attempts=2)
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, old)

@@ -3,7 +3,9 @@
 * ``speed``: a 700-item upload over loopback and through the relay with added
   one-way delay, for several ``--lookahead`` values, against the stop-and-wait
   limit N x RTT (the vehicle asks for one item per round trip; sending the next
-  items with each answer lets it take several per round trip).
+  items with each answer lets it take several per round trip); and the
+  download of the same list per download ``--windows`` value (1 =
+  stop-and-wait; a window of W requests gets up to W items per round trip).
 * ``faults``: upload + verify trials through a seeded lossy relay; each trial's
   outcome is checked against what the vehicle really holds (MAVSDK's own
   incoming-mission callback): a reported success with a wrong mission, or a
@@ -138,8 +140,13 @@ def _srtt_ms(client) -> float | None:
     return None if rto is None or rto.srtt is None else round(rto.srtt * 1e3, 3)
 
 
-def speed(n_items: int, delays_ms: list[float], lookaheads: list[int], repeats: int) -> list[dict]:
-    """Upload time per (one-way delay, lookahead), and N x RTT with the RTT measured on the same path."""
+def speed(n_items: int, delays_ms: list[float], lookaheads: list[int], repeats: int,
+          windows: tuple[int, ...] = ()) -> list[dict]:
+    """Upload time per (one-way delay, lookahead), and N x RTT with the RTT measured on the same path.
+
+    With ``windows``, also the time to download the list back per download
+    ``window`` (rows with ``"direction": "download"``; 1 is stop-and-wait).
+    """
     from ..link.connection import Link
     from ..link.protocol import MissionClient, TransferOptions
     from ..link.relay import LossyRelay
@@ -166,11 +173,25 @@ def speed(n_items: int, delays_ms: list[float], lookaheads: list[int], repeats: 
                         times.append(time.monotonic() - t0)
                         uploads += 1
                     vehicle_ok = _same(items, vehicle.wait_mission(5.0, count=uploads))
-                    rows.append({"one_way_delay_ms": delay_ms, "lookahead": la, "items": n_items,
-                                 "median_s": round(statistics.median(times), 3), "runs": repeats,
+                    rows.append({"direction": "upload", "one_way_delay_ms": delay_ms, "lookahead": la,
+                                 "items": n_items, "median_s": round(statistics.median(times), 3), "runs": repeats,
                                  "rtt_ms": round(rtt * 1e3, 3), "n_rtt_s": round(n_items * rtt, 3),
                                  "vs_n_rtt": round(statistics.median(times) / (n_items * rtt), 3),
                                  "vehicle_holds_all": vehicle_ok})
+                for w in windows:
+                    times, same = [], True
+                    for _ in range(repeats):
+                        client = MissionClient(link, ts, tc, TransferOptions(window=w), firmware="generic")
+                        t0 = time.monotonic()
+                        held = client.download()
+                        times.append(time.monotonic() - t0)
+                        same = same and _same(items, held)
+                        time.sleep(0.2)
+                    rows.append({"direction": "download", "one_way_delay_ms": delay_ms, "window": w,
+                                 "items": n_items, "median_s": round(statistics.median(times), 3), "runs": repeats,
+                                 "rtt_ms": round(rtt * 1e3, 3), "n_rtt_s": round(n_items * rtt, 3),
+                                 "vs_n_rtt": round(statistics.median(times) / (n_items * rtt), 3),
+                                 "identical": same})
             finally:
                 link.close()
                 if relay:
@@ -218,6 +239,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--items", type=int, default=700, help="mission size (default 700)")
     parser.add_argument("--delays-ms", default="0,10,25", help="one-way relay delays for speed (default 0,10,25)")
     parser.add_argument("--lookaheads", default="0,1,4", help="lookahead values for speed (default 0,1,4)")
+    parser.add_argument("--windows", default="1,2,8",
+                        help="download windows for speed (default 1,2,8; empty: no download rows)")
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--losses", default="0.05,0.1,0.2", help="loss rates for faults (default 0.05,0.1,0.2)")
     parser.add_argument("--trials", type=int, default=5, help="trials per loss rate (default 5)")
@@ -226,21 +249,60 @@ def add_arguments(parser) -> None:
     parser.add_argument("--json", metavar="FILE", help="also write the results as JSON")
 
 
+def _numbers(text: str, option: str, kind, lo: float, hi: float, allow_empty: bool = False) -> list:
+    """A comma-separated option as numbers in [lo, hi] (hi exclusive for floats), or an InputError."""
+    from ..errors import InputError
+    parts = [v.strip() for v in text.split(",") if v.strip()]
+    what = "integers" if kind is int else "numbers"
+    try:
+        vals = [kind(v) for v in parts]
+    except ValueError:
+        raise InputError(f"{option} must be comma-separated {what}, got {text!r}") from None
+    ok = all(lo <= v <= hi and (kind is int or (v == v and v < hi)) for v in vals)
+    if not ok or (not vals and not allow_empty):
+        span = f"{lo:g}..{hi:g}" if kind is int else f"[{lo:g}, {hi:g})"
+        raise InputError(f"{option} must list {what} in {span}, got {text!r}")
+    return vals
+
+
+def _check_args(args) -> tuple[list, list, list, list]:
+    from ..errors import InputError
+    if not 1 <= args.items <= 10_000:
+        raise InputError(f"--items must be 1..10000, got {args.items}")
+    for name in ("repeats", "trials"):
+        if not 1 <= getattr(args, name) <= 10_000:
+            raise InputError(f"--{name} must be 1..10000, got {getattr(args, name)}")
+    if args.seed < 0:
+        raise InputError(f"--seed must be >= 0, got {args.seed}")
+    if args.json:  # fail before minutes of work, not after
+        from pathlib import Path
+        folder = Path(args.json).parent
+        if Path(args.json).is_dir():
+            raise InputError(f"{args.json}: is a directory")
+        if not (folder if str(folder) else Path(".")).is_dir():
+            raise InputError(f"{args.json}: output folder {folder} does not exist")
+    return (_numbers(args.delays_ms, "--delays-ms", float, 0.0, 10_000.0),
+            _numbers(args.lookaheads, "--lookaheads", int, 0, 1000),
+            _numbers(args.windows, "--windows", int, 1, 1000, allow_empty=True),
+            _numbers(args.losses, "--losses", float, 0.0, 1.0))
+
+
 def run(args) -> int:
     from ..link.vehicle_sim import _quiet_mavsdk
+    delays, lookaheads, windows, losses = _check_args(args)
     _quiet_mavsdk()
     result = {}
     if args.mode in ("speed", "all"):
-        rows = speed(args.items, [float(v) for v in args.delays_ms.split(",")],
-                     [int(v) for v in args.lookaheads.split(",")], args.repeats)
+        rows = speed(args.items, delays, lookaheads, args.repeats, tuple(windows))
         result["speed"] = rows
-        print(f"{'delay ms':>8} {'lookahead':>9} {'items':>5} {'upload s':>9} {'RTT ms':>7} {'N*RTT s':>8} {'/N*RTT':>7}")
+        print(f"{'transfer':>8} {'delay ms':>8} {'lookahead/window':>16} {'items':>5} {'time s':>9} {'RTT ms':>7} "
+              f"{'N*RTT s':>8} {'/N*RTT':>7}")
         for r in rows:
-            print(f"{r['one_way_delay_ms']:>8g} {r['lookahead']:>9} {r['items']:>5} {r['median_s']:>9.3f} "
+            knob = f"lookahead {r['lookahead']}" if r["direction"] == "upload" else f"window {r['window']}"
+            print(f"{r['direction']:>8} {r['one_way_delay_ms']:>8g} {knob:>16} {r['items']:>5} {r['median_s']:>9.3f} "
                   f"{r['rtt_ms']:>7.2f} {r['n_rtt_s']:>8.2f} {r['vs_n_rtt']:>7.2f}")
     if args.mode in ("faults", "all"):
-        rows = faults(args.items, [float(v) for v in args.losses.split(",")], args.trials, args.seed,
-                      verify=not args.no_verify)
+        rows = faults(args.items, losses, args.trials, args.seed, verify=not args.no_verify)
         result["faults"] = rows
         print(f"{'loss':>5} {'items':>5} {'ok':>7} {'lies':>4} {'unverif':>7} {'median s':>8} {'max s':>7} "
               f"{'restarts':>8} {'settled':>7}")
@@ -252,7 +314,7 @@ def run(args) -> int:
                 print(f"      error: {e}")
     if args.mode == "mavsdk":
         rows = []
-        for loss in [float(v) for v in args.losses.split(",")]:
+        for loss in losses:
             for k in range(args.trials):
                 r = run_mavsdk_trial(args.items, loss, args.seed + k)
                 rows.append(r)

@@ -76,6 +76,8 @@ def _add_link_arguments(p: argparse.ArgumentParser) -> None:
     t.add_argument("--copies", type=int, default=2, help="copies of each requested item sent (default 2)")
     t.add_argument("--lookahead", type=int, default=1,
                    help="items after the requested one sent with it (default 1; 0 for strict stop-and-wait)")
+    t.add_argument("--window", type=int, default=None,
+                   help="consecutive item requests per round when downloading (default 8; 1 on PX4)")
     t.add_argument("--attempts", type=int, default=3, help="whole transfers tried before failing (default 3)")
     t.add_argument("--ready-timeout", type=float, default=30.0, metavar="S",
                    help="keep retrying while the vehicle answers NO_SPACE before the first request (default 30 s)")
@@ -89,7 +91,7 @@ def _options(args):
     try:
         return TransferOptions(timeout_s=args.timeout_ms / 1000.0, item_timeout_s=args.item_timeout_ms / 1000.0,
                                retries=args.retries, copies=args.copies, lookahead=args.lookahead,
-                               attempts=args.attempts, ready_timeout_s=args.ready_timeout)
+                               window=args.window, attempts=args.attempts, ready_timeout_s=args.ready_timeout)
     except ValueError as exc:
         raise InputError(f"transfer options: {exc}") from None
 

@@ -27,14 +27,14 @@ What the client does so that a lossy link costs little and never lies:
 * Any other MAV_MISSION_RESULT is a :class:`MissionResultError` naming it.
 * Ctrl-C sends MISSION_ACK OPERATION_CANCELLED before the interrupt goes on.
 
-Download: MISSION_REQUEST_LIST -> MISSION_COUNT -> MISSION_REQUEST_INT for the
-lowest missing item (``copies`` copies; resent every ``item_timeout_s``) ->
-MISSION_ITEM_INT (or MISSION_ITEM) -> our MISSION_ACK ACCEPTED.
+Download: MISSION_REQUEST_LIST -> MISSION_COUNT -> rounds of up to ``window``
+MISSION_REQUEST_INT for consecutive seqs, from where the vehicle can answer
+(see :meth:`MissionClient._download_once`) -> MISSION_ITEM_INT (or
+MISSION_ITEM) -> our MISSION_ACK ACCEPTED.
 """
 
 from __future__ import annotations
 
-import time
 from dataclasses import astuple, dataclass, field, replace
 from typing import Callable, Sequence
 
@@ -92,13 +92,16 @@ class TransferOptions:
     lookahead: int = 1             #: items after the requested one sent with it
     attempts: int = 3              #: whole transfers tried before giving up
     ready_timeout_s: float = 30.0  #: how long NO_SPACE before the first request is retried
-    request_gap_s: float = 0.002   #: pause before asking for the next item while downloading
+    #: download requests per round: consecutive seqs, at least 2 (MAVSDK, ArduPilot); 1 = only the
+    #: wanted seq (PX4 aborts a download on any request but the expected seq or the one before);
+    #: None = 1 for a PX4 vehicle (its HEARTBEAT, else firmware "px4"), else 8
+    window: int | None = None
 
     def __post_init__(self):
         if self.timeout_s <= 0 or self.item_timeout_s <= 0:
             raise ValueError("timeouts must be positive")
-        if self.retries < 0 or self.copies < 1 or self.lookahead < 0 or self.attempts < 1:
-            raise ValueError("retries >= 0, copies >= 1, lookahead >= 0, attempts >= 1 required")
+        if self.retries < 0 or self.copies < 1 or self.lookahead < 0 or self.attempts < 1 or (self.window is not None and self.window < 1):
+            raise ValueError("retries >= 0, copies >= 1, lookahead >= 0, attempts >= 1, window >= 1 required")
 
 
 @dataclass
@@ -209,6 +212,13 @@ class MissionClient:
             self.statustext.append(text.rstrip("\x00"))
             del self.statustext[:-10]
 
+    def _vehicle_is_px4(self) -> bool:
+        """PX4 by the vehicle's HEARTBEAT when the link heard one, else by ``firmware``."""
+        autopilot = getattr(self.link, "autopilot", None)
+        if autopilot is not None:
+            return autopilot == mavlink.MAV_AUTOPILOT_PX4
+        return self.firmware == "px4"
+
     def _send_n(self, msg, n: int) -> None:
         for _ in range(n):
             self.link.send(msg)
@@ -237,11 +247,6 @@ class MissionClient:
             if msg is not None and self._from_vehicle(msg):
                 self._note_status(msg)
                 self._serve_request(msg)
-
-    def _pause(self) -> None:
-        """The gap between two download requests (MAVSDK's vehicle drops requests in a burst)."""
-        if self.opt.request_gap_s > 0:
-            time.sleep(self.opt.request_gap_s)
 
     def _cancel(self, mission_type: int) -> None:
         ack = mavlink.MAVLink_mission_ack_message(self.ts, self.tc, mavlink.MAV_MISSION_OPERATION_CANCELLED,
@@ -416,6 +421,9 @@ class MissionClient:
                     return self._download_once(mission_type, keep)
                 except _AttemptFailed as failed:
                     last = failed.why
+                    # end the vehicle's side too: MAVSDK's ignores MISSION_REQUEST_LIST until a living
+                    # transfer ends (2.5 s without requests), but ends it at once on a cancel
+                    self._cancel(mission_type)
         except KeyboardInterrupt:
             self._cancel(mission_type)
             raise
@@ -423,21 +431,34 @@ class MissionClient:
                         f"{attempts} attempt{'s' if attempts > 1 else ''}: {last}")
 
     def _download_once(self, mission_type: int, keep: dict | None = None) -> list[MissionItem]:
-        """One download, stop-and-wait: request the next item when the previous one arrived.
+        """One download: rounds of ``window`` consecutive requests from where the vehicle can answer.
 
-        MAVSDK's vehicle answers a request only for seq <= its position (and an
-        answer moves its position to seq + 1), gives up after 5 re-requests of
-        one item, and drops requests that arrive in a burst -- so one request
-        in flight, one copy, resent every RTO, walking every seq in order (also
-        through items already held: the vehicle must pass them). If it stays
-        silent twice, the previous item is asked for first (a late duplicate
-        request may have set it back by one); the resend interval doubles while
-        the vehicle stays silent. ``keep`` carries the items received so far
-        from one attempt to the next (same count); when the vehicle is silent
-        on an item we already hold, the next seq is asked for instead: if the
-        answer was lost the vehicle is already there (no re-request counted
-        against its limit of 5), and if our request was lost it ignores a seq
-        beyond its position, so the one after asks for the held item again.
+        What MAVSDK 4.1's vehicle does (probed; README "The protocol"): it
+        answers a request for any seq at or below its position, and each answer
+        moves its position to seq + 1; requests beyond it are ignored; the sixth
+        request in a row for one seq ends its transfer; an idle transfer ends
+        2.5 s after the last request, and until then it ignores
+        MISSION_REQUEST_LIST. ArduPilot answers any seq. PX4 aborts the
+        download on any seq but the one it expects or the one before, so with
+        ``window`` 1 (the default for a PX4 vehicle) a round is that one seq,
+        and MISSION_REQUEST_LIST is sent only by a new attempt (PX4 restarts a
+        living transfer on it). Otherwise a round asks, in
+        order, for the seqs from ``start = min(lowest missing, position)`` --
+        the position being one past the last item heard, 0 after a COUNT: after
+        a restart the vehicle must walk past items we already hold -- up to the
+        ``window``-th missing seq from there (held ones in between, at most 4
+        windows of requests), and always two different seqs (no run of one
+        seq). The vehicle answers the in-order run up to the
+        first lost request, several items per round trip. A round that is
+        answered, in full or in part, is followed at once (when its last seq
+        arrives) or one resend interval after the last answer; a silent round
+        starts one seq lower per silent round (a late duplicate request can set
+        the vehicle back), sends MISSION_REQUEST_LIST too from the second one
+        (ignored while the vehicle's transfer lives, it restarts a dead one at
+        position 0), and doubles the interval. The attempt ends after
+        ``retries`` rounds and ``timeout_s`` without progress (a new item, or
+        the vehicle further on than before in this transfer). ``keep`` carries
+        the items received so far from one attempt to the next (same count).
         """
         opt = self.opt
         keep = {} if keep is None else keep
@@ -449,25 +470,38 @@ class MissionClient:
         next_timer = now + opt.item_timeout_s
         count = None
         got: dict[int, MissionItem] = {}
-        walk = 0  # the next seq to ask for (the vehicle's position as far as we know)
+        position = 0     # the vehicle's position as far as we know: one past the last item heard
+        window = opt.window if opt.window is not None else (1 if self._vehicle_is_px4() else 8)
+        # silent rounds before MISSION_REQUEST_LIST goes too; never for PX4, which restarts a living
+        # transfer on it (a new attempt does; PX4 itself ends a transfer only after 5 s without requests)
+        list_after = 2 if window > 1 else None
         rto = self._rto_download = getattr(self, "_rto_download", None) or _Rto(opt.item_timeout_s)
-        asked = {"seq": None, "t": 0.0, "again": False}
-        hop = [False]  # the last request was for the seq after a held item the vehicle was silent on
+        sent = {"top": -1, "t": 0.0, "timed": False, "answered": False}  # the round in flight
+        # progress: a new item, or the vehicle past its furthest position in this transfer; an attempt
+        # ends after `retries` rounds and `timeout_s` without it (silent or not: a vehicle that answers
+        # everything but one item must not keep us asking for ever)
+        prog = {"t": now, "rounds": 0, "furthest": 0}
 
-        def request(seq: int) -> None:
-            self.link.send(mavlink.MAVLink_mission_request_int_message(self.ts, self.tc, seq, mission_type))
-            if asked["seq"] == seq:
-                asked["again"] = True
+        def send_round(back: int = 0, timed: bool = False) -> None:
+            now = self.link.clock()
+            missing = [q for q in range(count) if q not in got]
+            if prog["rounds"] > opt.retries and now - prog["t"] >= opt.timeout_s:
+                raise _AttemptFailed(f"no item {missing[0]} from the vehicle ({now - prog['t']:.1f} s)", False)
+            if window == 1:  # strict: the wanted seq only (PX4 also accepts it once more)
+                lo = min(missing[0], position)
+                hi = lo + 1
             else:
-                asked.update(seq=seq, t=self.link.clock(), again=False)
-
-        def target() -> int:
-            # walk every seq in order; past the end, the lowest hole (seq <= the vehicle's position)
-            return walk if walk < count else next(q for q in range(count) if q not in got)
-
-        def request_next() -> None:
-            hop[0] = False
-            request(target())
+                # up to the window-th missing seq from lo, with the held ones in between (MAVSDK's
+                # vehicle answers only in order), at most 4 windows of requests
+                lo = max(0, min(missing[0], position) - back)
+                wanted = [q for q in missing if q >= lo][:window]
+                hi = min(count, wanted[-1] + 1, lo + 4 * window)
+                if hi - lo < 2:
+                    lo = max(0, hi - 2)
+            for q in range(lo, hi):
+                self.link.send(mavlink.MAVLink_mission_request_int_message(self.ts, self.tc, q, mission_type))
+            sent.update(top=hi - 1, t=self.link.clock(), timed=timed, answered=False)
+            prog["rounds"] += 1
 
         def finish():
             ack = mavlink.MAVLink_mission_ack_message(self.ts, self.tc, mavlink.MAV_MISSION_ACCEPTED, mission_type)
@@ -495,18 +529,13 @@ class MissionClient:
                             keep.clear()
                             keep.update(count=count, items={})
                         got = keep["items"]  # items of an earlier attempt at the same count
-                        walk = 0
-                        silent, last_heard = 0, now
                         if count == 0 or len(got) == count:
                             return finish()
-                        request_next()
-                        next_timer = now + rto.rto
-                    else:
-                        # a new COUNT mid-transfer: the vehicle restarted its side (a duplicated or
-                        # resent REQUEST_LIST) and answers nothing beyond its position: walk from 0
-                        walk = 0
-                        request_next()
-                        next_timer = now + rto.rto
+                    # a first COUNT, or the same count again: the vehicle (re)started its side at position 0
+                    position, silent, last_heard = 0, 0, now
+                    prog.update(t=now, rounds=0, furthest=0)
+                    send_round()
+                    next_timer = now + rto.rto
                 elif mtype in ("MISSION_ITEM_INT", "MISSION_ITEM") and count is not None:
                     if 0 <= msg.seq < count:
                         item = MissionItem.from_message(msg)
@@ -515,45 +544,51 @@ class MissionClient:
                             # the vehicle's list changed since that item was read: start over
                             got.clear()
                             fresh = True
-                        if asked["seq"] == msg.seq and not asked["again"] and fresh:
-                            rto.sample(now - asked["t"])
+                        if not sent["answered"] and not sent["timed"]:
+                            rto.sample(now - sent["t"])  # Karn: first answer to a round sent once
+                        sent["answered"] = True
                         if fresh:
                             got[msg.seq] = item
                             self._report_progress("download", len(got), count)
                         if len(got) == count:
                             return finish()
-                        if msg.seq >= walk or msg.seq == asked["seq"]:
-                            walk = msg.seq + 1
-                            silent, last_heard = 0, now
-                            if opt.request_gap_s > 0:
-                                time.sleep(opt.request_gap_s)
-                            request_next()
+                        position, silent = msg.seq + 1, 0
+                        if fresh or position > prog["furthest"]:
+                            prog.update(t=now, rounds=0, furthest=max(prog["furthest"], position))
+                        if msg.seq >= sent["top"]:
+                            send_round()               # the round is answered to its end: the next one
                             next_timer = now + rto.rto
+                        else:
+                            next_timer = now + rto.rto  # more answers of this round may follow
                 elif mtype == "MISSION_ACK" and msg.type != mavlink.MAV_MISSION_ACCEPTED:
                     if msg.type == mavlink.MAV_MISSION_OPERATION_CANCELLED:
                         raise _AttemptFailed("the vehicle cancelled the download", False)
+                    if msg.type == mavlink.MAV_MISSION_ERROR and count is not None:
+                        # PX4 ends a download so when a request was not the one it expected: read again
+                        said = f" ({self.statustext[-1]})" if self.statustext else ""
+                        raise _AttemptFailed(f"the vehicle aborted the download: MAV_MISSION_ERROR{said}", False)
                     raise MissionResultError(msg.type, mission_type, what)
                 if now < next_timer:
                     continue
-            silent += 1
-            if silent > opt.retries and now - last_heard >= opt.timeout_s:
-                where = "MISSION_COUNT" if count is None else f"item {min(q for q in range(count) if q not in got)}"
-                raise _AttemptFailed(f"no {where} from the vehicle ({now - last_heard:.1f} s)", False)
             if count is None:
+                silent += 1
+                if silent > opt.retries and now - last_heard >= opt.timeout_s:
+                    raise _AttemptFailed(f"no MISSION_COUNT from the vehicle ({now - last_heard:.1f} s)", False)
+                if silent >= 2:  # still in an earlier transfer (its cancel lost)? end it, then ask again
+                    self.link.send(mavlink.MAVLink_mission_ack_message(
+                        self.ts, self.tc, mavlink.MAV_MISSION_OPERATION_CANCELLED, mission_type))
                 self.link.send(list_msg)
                 next_timer = now + opt.item_timeout_s
+                continue
+            if sent["answered"]:
+                send_round()  # a partly answered round: the rest was lost, ask again from the vehicle's position
+                next_timer = now + rto.rto
             else:
-                s = target()
-                if not hop[0] and s in got and s + 1 < count:
-                    # silent on an item we hold: ask for the next one (see the docstring)
-                    request(s + 1)
-                    hop[0] = True
-                else:
-                    if 0 < walk < count and silent >= 2 and not hop[0]:
-                        request(walk - 1)
-                    request_next()
-                # back off while silent: every answered request counts against MAVSDK's limit of 5,
-                # and a late answer on a loaded machine must not be taken for a lost one
+                silent += 1
+                if list_after is not None and silent >= list_after:
+                    self.link.send(list_msg)  # restarts a vehicle whose transfer ended; ignored by a live one
+                send_round(back=min(silent - 1, window), timed=True)
+                # back off while silent: a late answer on a loaded machine must not be taken for a lost one
                 next_timer = now + min(opt.item_timeout_s, rto.rto * 2 ** min(silent, 4))
 
     # -- clear
@@ -617,8 +652,7 @@ def upload_mission(client: MissionClient, mission: Mission, *, verify: bool = Fa
         summary["transfers"].append(rep.as_dict())
     if verify:
         for mtype, items in mission_lists(mission):
-            # patience in proportion to the list: MAVSDK's vehicle abandons a download after 5
-            # answers for one item, so on a bad link a long read fails somewhere more often
+            # patience in proportion to the list: a longer read meets more bad stretches of the link
             reads = verify_read_attempts(client.opt, len(items))
             try:  # a failed read is not a failed upload: say which one it was
                 held = client.download(mtype, attempts=reads)
