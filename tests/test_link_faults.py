@@ -109,8 +109,8 @@ def test_moderate_loss_with_duplicates_and_reordering():
 @pytest.mark.stress
 @pytest.mark.parametrize("n_full,n_small,loss", [(700, 120, 0.2), (200, 60, 0.3)], ids=["700@20%", "200@30%"])
 def test_heavy_loss_completes_and_verifies(n_full, n_small, loss):
-    # small form: 2 seeded trials, at least one must verify (thread timing makes a seeded run
-    # only nearly reproducible); full form: the goal, >= 95 of 100 (see BENCHMARKS.md, "mission upload")
+    # small form: 2 seeded trials, both must verify; full form: the goal, >= 95 of 100 (thread timing
+    # makes a seeded run only nearly reproducible; BENCHMARKS.md, "Link", "Faults": 100 of 100 each)
     trials = stress_size(2, 100)
     n = stress_size(n_small, n_full)
     results = [run_trial(n, loss, seed=100 + k) for k in range(trials)]
@@ -125,7 +125,7 @@ def test_heavy_loss_completes_and_verifies(n_full, n_small, loss):
     for r in results:                             # every failure says what is known
         assert r["ok"] or r["unverified"] or "does not hold" in r["error"], r["error"]
     ok = sum(r["ok"] for r in results)
-    need = 1 if trials == 2 else int(0.95 * trials)
+    need = trials if trials == 2 else int(0.95 * trials)
     assert ok >= need, [r["error"] for r in results if not r["ok"]]
 
 

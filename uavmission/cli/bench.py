@@ -14,7 +14,7 @@ BENCHMARKS = {
     "dubins": "throughput of the batched Dubins kernel and single-pair shortest_path",
     "paper": "the seed paper's Table 1: approx tours vs the 32-interval lower bound",
     "optimal": "certified gaps and times of the optimal planner",
-    "link": "mission upload speed over loopback and a delayed relay vs N*RTT",
+    "link": "mission upload/download speed vs N*RTT, and reliability through a lossy relay",
 }
 
 
