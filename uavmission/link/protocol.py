@@ -532,7 +532,7 @@ class MissionClient:
                         if count == 0 or len(got) == count:
                             return finish()
                     # a first COUNT, or the same count again: the vehicle (re)started its side at position 0
-                    position, silent, last_heard = 0, 0, now
+                    position, silent = 0, 0
                     prog.update(t=now, rounds=0, furthest=0)
                     send_round()
                     next_timer = now + rto.rto
@@ -556,10 +556,8 @@ class MissionClient:
                         if fresh or position > prog["furthest"]:
                             prog.update(t=now, rounds=0, furthest=max(prog["furthest"], position))
                         if msg.seq >= sent["top"]:
-                            send_round()               # the round is answered to its end: the next one
-                            next_timer = now + rto.rto
-                        else:
-                            next_timer = now + rto.rto  # more answers of this round may follow
+                            send_round()  # the round is answered to its end: the next one at once
+                        next_timer = now + rto.rto     # else more answers of this round may follow
                 elif mtype == "MISSION_ACK" and msg.type != mavlink.MAV_MISSION_ACCEPTED:
                     if msg.type == mavlink.MAV_MISSION_OPERATION_CANCELLED:
                         raise _AttemptFailed("the vehicle cancelled the download", False)
