@@ -58,6 +58,9 @@ def test_bad_transfer_options_are_input_errors(capsys):
     assert main(["upload", str(plan), "--connect", "udpout:127.0.0.1:9", "--copies", "0"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "copies >= 1" in err[0]
+    assert main(["download", "--connect", "udpout:127.0.0.1:9", "-o", "x.plan", "--window", "0"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "window >= 1" in err[0]
 
 
 # --- bad input on the command line: exit code, one stderr line naming the problem, no file written
