@@ -150,8 +150,10 @@ def test_a_target_waypoint_is_reached_at_the_target():
     for s, la, lo in zip(seqs, t.lat_deg, t.lon_deg):
         e = pred.event(s)
         assert e is not None and _dist_m(e.lat_deg, e.lon_deg, la, lo) < 5.0, (s, e)
-    # the last target too, with an RTL after it: passed, then the turn for home
-    assert pred.event(seqs[-1]).passed
+    # the last target too, with an RTL after it: completed at its finish line or inside its 1 m
+    # acceptance radius (flown that close), then the turn for home
+    last = pred.event(seqs[-1])
+    assert last.passed or last.distance_m <= 1.0, last
 
 
 def test_parameter_files_in_every_layout(tmp_path):
@@ -238,3 +240,40 @@ def test_arduplane_steering_points_are_not_corners():
         return Mission(items=tuple(items), firmware="ardupilot", home=HOME)
     assert validate_mission(mission(60.0), radius_m=50.0).ok
     assert not validate_mission(mission(0.0), radius_m=50.0).ok
+
+
+def test_a_refused_placement_is_backed_off_around_the_refused_item_only(monkeypatch):
+    """When the validator refuses a placed mission at some item, the moves of the waypoints around
+    that item are halved (and so on) instead of the whole placement being dropped; every other
+    waypoint keeps its move."""
+    import uavmission.flight.place as place
+    from uavmission.bench.flight import target_set
+    from uavmission.mission import MissionOptions
+    from uavmission.pipeline import PLACEMENT_APPROACH_RHO, local_frame, mission_from_tour
+    from uavmission.plan import plan_tour
+
+    monkeypatch.setattr(place, "TARGET_WEIGHTS", (100.0,))
+    targets, home = target_set("random-11-4")
+    v = VehicleModel.from_options("ardupilot", params=read_param_file(ROOT / "uavmission" / "data" / "arduplane_sitl.parm"))
+    frame = local_frame(targets)
+    pts = np.column_stack(frame.to_local(targets.lat_deg, targets.lon_deg))
+    tour = plan_tour(pts, v.turn_radius_m)
+    opts = MissionOptions(end="rtl", home=home)
+    wps, mission = mission_from_tour(tour, frame, v, opts, approach_m=PLACEMENT_APPROACH_RHO * v.turn_radius_m)
+    alt = home[2] + opts.altitude_m
+    full, _ = place.place_waypoints(mission, wps, tour, frame, v, altitude_amsl_m=alt)
+    seqs = [it.seq for it in full.items if it.command == M.MAV_CMD_NAV_WAYPOINT]
+    bad = seqs[len(seqs) // 2]
+    calls = []
+
+    def refuse_once(m):
+        calls.append(m)
+        return [bad] if len(calls) == 1 else []
+    backed, rep = place.place_waypoints(mission, wps, tour, frame, v, altitude_amsl_m=alt, refused=refuse_once)
+    assert len(calls) == 2                 # refused, then the backed-off candidate taken
+    assert len(backed.items) == len(full.items) and rep.after_miss_max_m < rep.before_miss_max_m
+    xy = [(it.seq, np.array(frame.to_local(it.x / 1e7, it.y / 1e7), dtype=float),
+           np.array(frame.to_local(b.x / 1e7, b.y / 1e7), dtype=float))
+          for it, b in zip(full.items, backed.items) if it.x]
+    differs = [s for s, f, b in xy if float(np.hypot(*(f - b))) > 0.01]
+    assert differs and all(abs(s - bad) <= place.BACK_OFF_REACH for s in differs), (bad, differs)

@@ -304,3 +304,33 @@ def test_px4_missions_end_in_the_landing_px4_arms_with():
     # ArduPilot keeps its RTL default, and its take-off pitch
     pm = plan_mission(t, _vehicle("ardupilot", airspeed_mps=22.0), MissionOptions(home=home), PlannerOptions(gap=0.02))
     assert pm.mission.meta["end"] == "rtl" and pm.mission.items[1].param1 == 15.0
+
+
+def test_lead_in_gets_the_approach_waypoints_of_the_straights():
+    """With approach waypoints on the straights the lead-in carries them too: on the line from the
+    lead-in start to the first target, at most rho/3 apart within 1.5 rho of either end, none
+    within 15 m of the target, each with the path waypoints' look-ahead (param2 = rho)."""
+    t = _recorded_targets()
+    vehicle = _vehicle(radius_m=80.0)
+    options = MissionOptions(end="loiter", lead_in_m=400.0)
+    pm = plan_mission(t, vehicle, options, APPROX)
+    tour = plan_tour(pm.points, vehicle.turn_radius_m, APPROX)
+    _, plain = mission_from_tour(tour, pm.frame, vehicle, options)
+    waypoints, mission = mission_from_tour(tour, pm.frame, vehicle, options, approach_m=120.0)
+    assert waypoints.approach_m == 120.0 and plain.meta["lead_in_points"] == 0
+    first = mission.meta["first_waypoint_seq"]
+    n = mission.meta["lead_in_points"]
+    chain = mission.items[first - 1 - n:first + 1]      # lead-in start, its points, the first target
+    assert n > 0 and all(it.command == M.MAV_CMD_NAV_WAYPOINT for it in chain)
+    xy = np.array([pm.frame.to_local(it.x / 1e7, it.y / 1e7) for it in chain], dtype=float)
+    a, b = xy[0], xy[-1]
+    assert float(np.hypot(*(b - a))) == pytest.approx(400.0, abs=0.05)
+    u = (b - a) / np.hypot(*(b - a))
+    across = (xy - a) @ np.array([-u[1], u[0]])
+    along = (xy - a) @ u
+    assert np.abs(across).max() < 0.05 and np.all(np.diff(along) > 0)
+    gaps, mids = np.diff(along), 0.5 * (along[1:] + along[:-1])
+    near = np.minimum(mids, 400.0 - mids) <= 120.0
+    assert np.all(gaps[near][:-1] <= 80.0 / 3 + 0.05), gaps        # the last gap: the 15 m clearance
+    assert 400.0 - along[-2] >= 15.0
+    assert all(it.param2 == 80.0 for it in chain[1:-1])

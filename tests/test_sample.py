@@ -173,3 +173,66 @@ def test_tiny_junction_segment_merged_within_tolerance():
     dense = path.sample(0.2)[:, :2]
     assert _polyline_dist(dense, w.xy).max() <= 1.0 + 1e-9
     assert list(w.target_index[w.is_target]) == [0, 1]
+
+
+def _straights(tour):
+    """(start xy, end xy, length) of every straight segment of ``tour``, from the segment's own
+    start and end poses."""
+    out = []
+    for leg in tour.legs:
+        for seg in leg.segments:
+            if seg.kind == "S" and seg.length_m > 1e-6:
+                out.append((np.asarray(seg.start[:2], float), np.asarray(seg.end[:2], float), seg.length_m))
+    return out
+
+
+def test_approach_waypoints_lie_on_the_straights_near_their_ends():
+    rho = 80.0
+    tour = _tour(*ZIGZAG, rho=rho)
+    plain = sample_tour(tour)
+    w = sample_tour(tour, approach_m=1.5 * rho)
+    assert list(w.target_index[w.is_target]) == list(range(5))
+    np.testing.assert_array_equal(w.xy[w.is_target], np.asarray(ZIGZAG[0], dtype=float))
+    # the arc waypoints are the plain sampling's; the added ones have no turn hint
+    plain_set = {tuple(np.round(p, 9)) for p in plain.xy}
+    added = np.array([tuple(np.round(p, 9)) not in plain_set for p in w.xy])
+    assert added.sum() == len(w) - len(plain) > 0
+    assert np.all(w.turn_radius[added] == 0) and np.all(np.isnan(w.centre_x[added]))
+    # each added waypoint is on a straight (to 1e-6 m), within 1.5 rho of one of its ends, and
+    # heads along it; consecutive waypoints on a straight are at most rho/3 apart within 1.5 rho
+    # of its ends
+    straights = _straights(tour)
+    for p, h in zip(w.xy[added], w.heading[added]):
+        d = [float(_seg_dist(p[None, :], a, b)[0]) for a, b, _ in straights]
+        k = int(np.argmin(d))
+        a, b, length = straights[k]
+        assert d[k] < 1e-6
+        along = float(np.hypot(*(p - a)))
+        assert min(along, length - along) <= 1.5 * rho + 1e-6
+        u = (b - a) / length
+        assert math.cos(h) * u[0] + math.sin(h) * u[1] == pytest.approx(1.0, abs=1e-9)
+    for a, b, length in straights:
+        on = [p for p in w.xy if float(_seg_dist(p[None, :], a, b)[0]) < 1e-6]
+        s = np.sort([float(np.hypot(*(p - a))) for p in on] + [0.0, length])
+        gaps = np.diff(s)
+        mids = 0.5 * (s[1:] + s[:-1])
+        near = np.minimum(mids, length - mids) <= 1.5 * rho
+        assert np.all(gaps[near] <= rho / 3 + 1e-6), (length, gaps)
+    # the polyline still follows the path within the tolerance, in path order
+    dense = np.vstack([leg.sample(0.25)[:, :2] for leg in tour.legs])
+    assert _polyline_dist(dense, w.xy).max() <= w.max_deviation_m + 1e-6
+    assert np.all(np.diff(w.s) > 0)
+
+
+def test_approach_waypoints_go_first_when_over_budget():
+    tour = _tour(*ZIGZAG, rho=80.0)
+    plain = sample_tour(tour)
+    w = sample_tour(tour, max_items=len(plain), approach_m=120.0)
+    assert len(w) == len(plain) and any("near turns were left out" in m for m in w.warnings)
+    np.testing.assert_array_equal(w.xy, plain.xy)
+
+
+@pytest.mark.parametrize("bad", [-1.0, float("nan"), float("inf"), "x"])
+def test_bad_approach_distance(bad):
+    with pytest.raises(InputError, match="approach distance"):
+        sample_tour(_tour(*ZIGZAG, rho=80.0), approach_m=bad)

@@ -6,6 +6,7 @@ references (pyproj.Geod distances, MAVSDK's own decoding of the received items).
 from __future__ import annotations
 
 import functools
+import math
 import json
 
 import numpy as np
@@ -260,6 +261,31 @@ def test_scenario_targets_file_relative_to_the_scenario(tmp_path):
     missing.write_text('[targets]\nfile = "nope.csv"\n[vehicle]\nradius_m = 50\n')
     with pytest.raises(InputError, match="nope.csv"):
         load_scenario(missing)
+
+
+def test_ardupilot_scenario_is_planned_for_the_simulators_parameters(tmp_path):
+    # quick_arduplane names no navigation parameter: it is planned for what the simulator `sitl run`
+    # starts flies -- ArduPilot's SITL plane.parm (Tools/autotest/models/plane.parm: ROLL_LIMIT_DEG 65,
+    # NAVL1_PERIOD 15, WP_RADIUS 50), not ArduPlane's firmware defaults (45, 17, 90)
+    vehicle, _, _ = load_scenario(ROOT / "sitl_scenarios" / "quick_arduplane.toml").planning_options()
+    assert (vehicle.param("ROLL_LIMIT_DEG"), vehicle.param("NAVL1_PERIOD"), vehicle.param("WP_RADIUS")) == (65, 15, 50)
+    src = {pv.name: pv.source for pv in vehicle.param_sources()}
+    assert src["ROLL_LIMIT_DEG"].startswith("arduplane_sitl.parm line ")
+    # rho = 4 zeta^2 x max(bank radius, L1 limit), whole metres (docs/flight.md): L1 = zeta P V / pi,
+    # its tightest circle L1 / (4 zeta^2); the bank radius V^2 / (g tan 65 deg)
+    v, zeta, period = 22.0, 0.75, 15.0
+    l1 = zeta * period * v / math.pi
+    bank = v * v / (9.80665 * math.tan(math.radians(65.0)))
+    assert vehicle.turn_radius_m == math.ceil(4 * zeta ** 2 * max(bank, l1 / (4 * zeta ** 2)))
+    # a scenario's own [params] and [vehicle] options still win over the simulator's file
+    p = tmp_path / "s.toml"
+    p.write_text('[targets]\npoints = [[47.40, 8.54], [47.41, 8.55]]\n[vehicle]\nairspeed_mps = 22\nbank_deg = 40\n'
+                 '[params]\nNAVL1_PERIOD = 18\n')
+    vehicle, _, _ = load_scenario(p).planning_options()
+    assert vehicle.bank_deg == 40 and vehicle.l1_period_s == 18 and vehicle.param("WP_RADIUS") == 50
+    # PX4 scenarios get no ArduPilot file underneath
+    vehicle, _, _ = load_scenario(ROOT / "sitl_scenarios" / "quick_px4.toml").planning_options()
+    assert vehicle.param("WP_RADIUS") is None
 
 
 def test_scenario_params_are_the_vehicle_it_is_flown_with():

@@ -107,6 +107,9 @@ def test_naive_mission_fails_flyability_with_the_turns_named(planned):
 def test_demo_command_passes_on_our_written_files(tmp_path, capsys):
     t = read_targets(EXAMPLE)
     pm = plan_mission(t, VehicleModel.from_options("ardupilot", airspeed_mps=22))
+    # the demo's waypoints are placed for the flight model (a move the validator refuses is backed
+    # off around the refused item, not dropped), and the placed mission validates below
+    assert pm.mission.meta["placement"]["used"], pm.mission.meta["placement"]
     plan, wpl = tmp_path / "airfield_survey.plan", tmp_path / "airfield_survey.waypoints"
     write_mission(plan, pm.mission)
     write_mission(wpl, pm.mission)

@@ -168,7 +168,9 @@ class MissionOptions:
       climb-out direction; PX4/generic get the climb-out point as NAV_TAKEOFF's
       position, ArduPlane ignores NAV_TAKEOFF's position (written as 0, 0).
     * ``lead_in_m``: a straight lead-in ending at the first target on its planned
-      heading (None: 5 rho; 0: none), as in the recorded SITL flights.
+      heading (None: 5 rho; 0: none), as in the recorded SITL flights; when the waypoints
+      carry approach waypoints on their straights (``Waypoints.approach_m``) the lead-in
+      gets them too.
     * ``end``: None (the firmware's: "land" for PX4 when a ``home`` is given -- PX4 refuses
       to arm a fixed-wing mission without a landing, MIS_TKO_LAND_REQ 2 --, else "rtl"),
       "rtl", "loiter" (NAV_LOITER_UNLIM, radius rho, entered
@@ -262,6 +264,9 @@ class Action:
 
 #: ArduPilot param2 (m) of a waypoint followed by actions: they run at the waypoint
 ACTION_ACCEPTANCE_M = 1.0
+#: no lead-in approach waypoint closer than this to the first target (m): a shorter leg into a
+#: target's waypoint is below anything L1 resolves (the placement leaves such waypoints out too)
+LEAD_POINT_CLEARANCE_M = 15.0
 
 
 def overhead_items(firmware: str, options: MissionOptions, airspeed: bool = True) -> int:
@@ -536,11 +541,23 @@ def build(waypoints, frame, vehicle, options: MissionOptions | None = None, *,
         add(C.MAV_CMD_NAV_WAYPOINT, float(tlat), float(tlon), float(alts[0]),
             params=prof.waypoint_params(float(r_), rho, lookahead=look))
 
+    lead_points = 0
     if lead > 0:
         llat, llon = frame.to_geodetic(first_xy[0], first_xy[1])
         add(C.MAV_CMD_NAV_WAYPOINT, float(llat), float(llon), float(alts[0]),
             params=prof.waypoint_params(0.0, rho, on_path=False) if not len(transition)
             else prof.waypoint_params(0.0, rho, lookahead=look))
+        # the lead-in is a straight like any other: with the sampling's approach waypoints on
+        # the straights, it gets them too (the placement moves them)
+        from .sample import approach_stations
+        for d in approach_stations(lead, float(getattr(waypoints, "approach_m", 0.0)), rho):
+            if lead - d < LEAD_POINT_CLEARANCE_M:
+                continue
+            q = first_xy + d * _u(h0)
+            qlat, qlon = frame.to_geodetic(q[0], q[1])
+            add(C.MAV_CMD_NAV_WAYPOINT, float(qlat), float(qlon), float(alts[0]),
+                params=prof.waypoint_params(0.0, rho, lookahead=look))
+            lead_points += 1
     done: set[int] = set()
     first_waypoint_seq = len(items)
     for i in range(len(waypoints)):
@@ -622,7 +639,7 @@ def build(waypoints, frame, vehicle, options: MissionOptions | None = None, *,
         add(C.MAV_CMD_NAV_LAND, home.lat_deg, home.lon_deg, 0.0)
 
     info = {"rho_m": rho, "firmware": fw, "waypoints": len(waypoints),
-            "targets": int(np.count_nonzero(waypoints.is_target)), "lead_in_m": lead,
+            "targets": int(np.count_nonzero(waypoints.is_target)), "lead_in_m": lead, "lead_in_points": lead_points,
             "transition_waypoints": int(len(transition)),
             "takeoff_heading_rad": h_tk, "end": end, "first_waypoint_seq": first_waypoint_seq}
     if prof.hint == "param2_lookahead":

@@ -220,7 +220,9 @@ def plan_mission(targets, vehicle: VehicleModel, mission: MissionOptions = _MISS
                                 f"through the targets (turn radius {rho:g} m); not writing it")
         waypoints, built = mission_from_tour(tour, frame, vehicle, options,
                                              target_alt_m=alt if order is None else alt[list(order)],
-                                             meta={"source": targets.source})
+                                             meta={"source": targets.source},
+                                             approach_m=PLACEMENT_APPROACH_RHO * rho if places_for_flight(
+                                                 vehicle, options) else 0.0)
         return tour, waypoints, built
 
     tour, waypoints, built = stage(planner, mission)
@@ -259,14 +261,25 @@ def plan_mission(targets, vehicle: VehicleModel, mission: MissionOptions = _MISS
                           mission=built, vehicle=vehicle, warnings=mission_warnings(waypoints, built))
 
 
+#: how far from each turn (turn radii) the straights get waypoints when they are placed for the flight
+#: model: measured in the model on the bench flight matrix's calm cells (2026-12-24), 1.5 rho cut the
+#: largest predicted deviation from 6-16 m to 2-5 m and the worst target miss from 2-4 m to 0.6-2.5 m
+PLACEMENT_APPROACH_RHO = 1.5
+
+
+def places_for_flight(vehicle: VehicleModel, options: MissionOptions) -> bool:
+    """Are the waypoints placed for the flight model (ArduPilot, a known airspeed, placement
+    "predict")?"""
+    return (options.placement == "predict" and vehicle.firmware == "ardupilot"
+            and (vehicle.airspeed_mps is not None or vehicle.param("AIRSPEED_CRUISE") is not None))
+
+
 def place_for_flight(mission: Mission, waypoints, tour, frame, vehicle: VehicleModel,
                      options: MissionOptions, *, progress=None) -> Mission:
     """ArduPilot with a known airspeed and ``options.placement == "predict"``: the path
     waypoints moved so the flight model flies the plan (:func:`uavmission.flight.place_waypoints`);
     otherwise ``mission`` as built."""
-    if (options.placement != "predict" or vehicle.firmware != "ardupilot"
-            or (vehicle.airspeed_mps is None and vehicle.param("AIRSPEED_CRUISE") is None)
-            or "first_waypoint_seq" not in mission.meta):
+    if not places_for_flight(vehicle, options) or "first_waypoint_seq" not in mission.meta:
         return mission
     from .flight.place import place_waypoints
 
@@ -280,11 +293,15 @@ def place_for_flight(mission: Mission, waypoints, tour, frame, vehicle: VehicleM
     rho_min = vehicle.min_turn_radius_m
 
     def errors(m):
-        return sum(1 for f in check_flyability(m, rho_min)[0] if f.severity == "error")
-    plain_errors = errors(mission)
+        return [f.seq for f in check_flyability(m, rho_min)[0] if f.severity == "error"]
+    plain_errors = len(errors(mission))
+
+    def refused(m):
+        bad = errors(m)
+        return bad if len(bad) > plain_errors else []
     placed, rep = place_waypoints(mission, waypoints, tour, frame, vehicle,
                                   altitude_amsl_m=float(home_alt) + float(options.altitude_m),
-                                  acceptable=lambda m: errors(m) <= plain_errors)
+                                  refused=refused)
     if placed is mission or badness(rep.after_miss_max_m, rep.after_deviation_max_m) \
             >= badness(rep.before_miss_max_m, rep.before_deviation_max_m):
         why = "it would not validate" if placed is mission else "it would not fly better"
@@ -337,7 +354,7 @@ def _actions_note(n_actions: int) -> str:
 
 def mission_from_tour(tour, frame, vehicle: VehicleModel, mission_options: MissionOptions = _MISSION,
                       target_alt_m=None, meta: dict | None = None, *,
-                      actions: dict | None = None) -> tuple[Waypoints, Mission]:
+                      actions: dict | None = None, approach_m: float = 0.0) -> tuple[Waypoints, Mission]:
     """Sample ``tour`` into waypoints and build the mission around them.
 
     tour: a :class:`uavmission.plan.Tour` in ``frame`` (a :class:`uavmission.geo.LocalFrame`),
@@ -350,6 +367,9 @@ def mission_from_tour(tour, frame, vehicle: VehicleModel, mission_options: Missi
     actions: {tour point index: (:class:`uavmission.mission.Action`, ...)} -- commands written
         right after that point's waypoint (e.g. the survey's camera triggering); they count
         against ``max_items``.
+    approach_m: waypoints also on every straight within this distance (m) of a turn
+        (:func:`uavmission.sample.approach_stations`); :func:`plan_mission` asks for
+        ``PLACEMENT_APPROACH_RHO`` turn radii when it places the waypoints for the flight model.
 
     Returns ``(waypoints, mission)``.
     """
@@ -361,7 +381,7 @@ def mission_from_tour(tour, frame, vehicle: VehicleModel, mission_options: Missi
     budget = limit - over
     step_cap = math.radians(prof.max_arc_step_deg) if prof.max_arc_step_deg else None
     tol = mission_options.tolerance_m
-    waypoints = sample_tour(tour, tolerance_m=tol, max_items=budget, max_step_rad=step_cap)
+    waypoints = sample_tour(tour, tolerance_m=tol, max_items=budget, max_step_rad=step_cap, approach_m=approach_m)
     meta = {"method": tour.method, "length_m": tour.length, "lower_bound_m": tour.lower_bound,
             "gap": tour.gap, "tolerance_m": float(tol), "max_deviation_m": waypoints.max_deviation_m,
             **meta}
@@ -374,7 +394,8 @@ def mission_from_tour(tour, frame, vehicle: VehicleModel, mission_options: Missi
                 f"{source}: the mission needs at least {min_waypoints(tour) + over + extra} items "
                 f"({min_waypoints(tour)} targets + {over} for home/take-off/end{_actions_note(n_actions)} + "
                 f"{extra} to turn from the climb-out onto the lead-in) but max items is {limit}")
-        waypoints = sample_tour(tour, tolerance_m=tol, max_items=budget - extra, max_step_rad=step_cap)
+        waypoints = sample_tour(tour, tolerance_m=tol, max_items=budget - extra, max_step_rad=step_cap,
+                                approach_m=approach_m)
         meta["max_deviation_m"] = waypoints.max_deviation_m
         built = build(waypoints, frame, vehicle, mission_options, target_alt_m=target_alt_m, meta=meta,
                       actions=actions)

@@ -34,6 +34,8 @@ MIN_SEGMENT_M = 1e-6
 #: stays within the tolerance (a tiny Dubins segment at a junction; autopilots and the
 #: validator treat such pairs as duplicates)
 MERGE_M = 1.0
+#: approach waypoints on a straight are at most this many turn radii apart
+APPROACH_STEP_RHO = 1.0 / 3.0
 
 
 def _frozen(a, dtype=float) -> np.ndarray:
@@ -71,6 +73,8 @@ class Waypoints:
     * ``rho``: the planning radius; ``tolerance_m`` asked for; ``step_rad`` the
       arc step used (None in targets-only mode); ``max_deviation_m`` the largest
       distance the waypoint polyline can leave the planned path.
+    * ``approach_m``: how far from each turn the straights got waypoints
+      (:func:`approach_stations`; 0: a straight's end only); the mission's lead-in gets them too.
     * ``warnings``: human-readable notes (tolerance relaxed to fit, ...).
     """
 
@@ -88,6 +92,7 @@ class Waypoints:
     step_rad: float | None
     max_deviation_m: float
     warnings: tuple[str, ...] = field(default=())
+    approach_m: float = 0.0
 
     def __len__(self) -> int:
         return len(self.x)
@@ -156,20 +161,45 @@ def _leg_targets(tour) -> list[int]:
 MAX_SAMPLED_WAYPOINTS = 100_000
 
 
-def _count_estimate(tour, step_rad: float) -> int:
+def _count_estimate(tour, step_rad: float, approach_m: float = 0.0) -> int:
     """Waypoints :func:`_build` makes at ``step_rad`` before merging (an upper bound), cheaply."""
     n = 1
     for leg in tour.legs:
         for seg in leg.segments:
             if seg.length_m < MIN_SEGMENT_M:
                 continue
-            n += 1 if seg.kind == "S" else max(1, math.ceil(seg.length_m / seg.rho / step_rad - 1e-9))
+            if seg.kind == "S":
+                n += 1 + len(approach_stations(seg.length_m, approach_m, float(tour.rho)))
+            else:
+                n += max(1, math.ceil(seg.length_m / seg.rho / step_rad - 1e-9))
         n += 1
     return n
 
 
-def _build(tour, step_rad: float | None, ends: list[int], tolerance_m: float | None = None) -> _Builder:
-    """Waypoints at angular step ``step_rad``; None: the targets alone."""
+def approach_stations(length_m: float, approach_m: float, rho_m: float) -> list[float]:
+    """Distances (m) from a straight's start of the waypoints put on it within ``approach_m``
+    of either end, at most ``APPROACH_STEP_RHO * rho_m`` apart (its end waypoint not included);
+    a straight no longer than twice ``approach_m`` is split evenly. Empty when ``approach_m`` is 0.
+
+    Why: with ArduPilot's look-ahead (param2 = rho) the active waypoint is the first one at
+    least rho ahead, so on a straight with only its end waypoint the aircraft turns early for
+    the next arc and cuts inside it; waypoints on the straight keep the look-ahead on the path
+    and give the waypoint placement something to move where the turn begins and ends."""
+    if approach_m <= 0 or length_m <= 0:
+        return []
+    step = APPROACH_STEP_RHO * rho_m
+    if length_m <= 2.0 * approach_m:
+        k = int(math.ceil(length_m / step - 1e-9))
+        return [length_m * j / k for j in range(1, k)]
+    k = int(math.ceil(approach_m / step - 1e-9))
+    near = [approach_m * j / k for j in range(1, k + 1)]
+    return near + [length_m - approach_m] + [length_m - d for d in reversed(near[:-1])]
+
+
+def _build(tour, step_rad: float | None, ends: list[int], tolerance_m: float | None = None,
+           approach_m: float = 0.0) -> _Builder:
+    """Waypoints at angular step ``step_rad`` (and on straights near turns, see
+    :func:`approach_stations`); None: the targets alone."""
     b = _Builder()
     b.tolerance = tolerance_m
     pts = np.asarray(tour.points, dtype=float)
@@ -191,6 +221,10 @@ def _build(tour, step_rad: float | None, ends: list[int], tolerance_m: float | N
             if length < MIN_SEGMENT_M:
                 continue
             if seg.kind == "S":
+                for d in approach_stations(length, approach_m, float(tour.rho)):
+                    p = seg.pose_at(d)
+                    b.add(float(p[0]), float(p[1]), _wrap(float(p[2])), 0.0, math.nan, math.nan, -1,
+                          s_total + d)
                 e = seg.end
                 b.add(float(e[0]), float(e[1]), _wrap(float(e[2])), 0.0, math.nan, math.nan, -1,
                       s_total + length)
@@ -282,7 +316,7 @@ def _chord_deviation(tour, ends) -> float:
     return worst
 
 
-def _to_waypoints(b: _Builder, tour, tolerance_m, step_rad, max_dev, warnings) -> Waypoints:
+def _to_waypoints(b: _Builder, tour, tolerance_m, step_rad, max_dev, warnings, approach_m: float = 0.0) -> Waypoints:
     rows = b.rows
     cols = list(zip(*rows))
     tgt = np.array(cols[6], dtype=int)
@@ -291,16 +325,20 @@ def _to_waypoints(b: _Builder, tour, tolerance_m, step_rad, max_dev, warnings) -
         centre_x=_frozen(cols[4]), centre_y=_frozen(cols[5]), is_target=_frozen(tgt >= 0, bool),
         target_index=_frozen(tgt, int), s=_frozen(cols[7]), rho=float(tour.rho),
         tolerance_m=float(tolerance_m), step_rad=step_rad, max_deviation_m=float(max_dev),
-        warnings=tuple(warnings))
+        warnings=tuple(warnings), approach_m=float(approach_m))
 
 
 def sample_tour(tour, tolerance_m: float = 1.0, max_items: int | None = None,
-                max_step_rad: float | None = None) -> Waypoints:
+                max_step_rad: float | None = None, approach_m: float = 0.0) -> Waypoints:
     """Waypoints along ``tour`` within ``tolerance_m`` of it, at most ``max_items`` of them.
 
     tolerance_m: how far (m) the polyline through the waypoints may leave the path.
-    max_items: waypoint budget (None: unlimited); coarsens arcs, then targets only.
+    max_items: waypoint budget (None: unlimited); the approach waypoints go first, then the
+        arcs are coarsened, then the targets alone.
     max_step_rad: cap on the arc step (a firmware preference; relaxed first to fit).
+    approach_m: waypoints on every straight within this distance (m) of its ends, at most
+        ``APPROACH_STEP_RHO`` turn radii apart (:func:`approach_stations`); 0: a straight's
+        end only.
     """
     try:
         tol = float(tolerance_m)
@@ -318,11 +356,25 @@ def sample_tour(tour, tolerance_m: float = 1.0, max_items: int | None = None,
     rho = float(tour.rho)
     tol_step = arc_step_rad(rho, tol)
     step = arc_step_rad(rho, tol, max_step_rad)
+    try:
+        approach = float(approach_m)
+    except (TypeError, ValueError):
+        raise InputError(f"approach distance must be a number, got {approach_m!r}") from None
+    if not math.isfinite(approach) or approach < 0:
+        raise InputError(f"approach distance must be a finite number >= 0 m, got {approach_m}")
+    warnings: list[str] = []
+    if approach > 0:
+        estimate = _count_estimate(tour, step, approach)
+        if estimate <= (max_items if max_items is not None else MAX_SAMPLED_WAYPOINTS):
+            b = _build(tour, step, ends, tol, approach)
+            if max_items is None or len(b.rows) <= max_items:
+                return _to_waypoints(b, tour, tol, step, sagitta_m(rho, step), warnings, approach)
+        warnings.append(f"the waypoints on straights near turns were left out to fit "
+                        f"{max_items if max_items is not None else MAX_SAMPLED_WAYPOINTS} waypoints")
     estimate = _count_estimate(tour, step)
     if max_items is None and estimate > MAX_SAMPLED_WAYPOINTS:
         raise InputError(f"a tolerance of {tol:g} m on turns of radius {rho:g} m needs about {estimate} "
                          f"waypoints (more than {MAX_SAMPLED_WAYPOINTS}); use a larger tolerance")
-    warnings: list[str] = []
     if estimate <= 4 * (max_items if max_items is not None else MAX_SAMPLED_WAYPOINTS):
         b = _build(tour, step, ends, tol)
         if max_items is None or len(b.rows) <= max_items:
@@ -364,4 +416,5 @@ def min_waypoints(tour) -> int:
     return len(_leg_targets(tour)) + (1 if tour.start_pose is None else 0)
 
 
-__all__ = ["Waypoints", "sample_tour", "arc_step_rad", "sagitta_m", "min_waypoints", "MIN_SEGMENT_M"]
+__all__ = ["Waypoints", "sample_tour", "arc_step_rad", "sagitta_m", "min_waypoints", "approach_stations",
+           "MIN_SEGMENT_M", "APPROACH_STEP_RHO"]

@@ -314,7 +314,7 @@ def _nav_cycle(st, kind, pos_n, pos_e, acc_m, passby_m, radius_m, turns, next_co
         _start_item(st, kind, pos_n, pos_e, next_course, home_n, home_e)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def simulate(kind, pos_n, pos_e, acc_m, passby_m, radius_m, turns, next_course, home_n, home_e,
              cfg, st, until_t, after_s, track, events, snapshots, snap_every):
     """Fly the nav items from state ``st`` (updated in place) until time ``until_t`` or

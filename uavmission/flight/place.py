@@ -6,7 +6,10 @@ param2 = rho as a look-ahead (the active waypoint stays about rho ahead) it runs
 every arc (8 m on a steady rho = 79 m circle at 22 m/s in the model), cuts in before
 arcs, and where a target's waypoint has a small acceptance radius (so that the autopilot
 reaches it -- and runs the DO_ items after it -- at the target) the look-ahead collapses
-over the last ~90 m before the target. The placement shifts each path waypoint along its
+over the last ~90 m before the target. The straights carry waypoints within 1.5 rho of each
+turn (``uavmission.sample.approach_stations``): without them the look-ahead jumps from a
+straight's end to a waypoint well into the next arc and the aircraft cuts inside it before
+the turn begins, where nothing could be moved to stop it. The placement shifts each path waypoint along its
 path normal by ``delta_i`` (targets stay where they are) to minimise
 
     sum over stations s of  d(s)^2  +  w_t sum over targets  d(T)^2
@@ -24,6 +27,7 @@ also smooths the switching steps out of it.
 from __future__ import annotations
 
 import math
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -45,7 +49,7 @@ HORIZON_S = 25.0
 BEND_SCALE_M = 14.0
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def signed_offsets(sx, sy, sh, tx, ty, k_start, out):
     """Signed distance (+ left of the path heading) from each station to the track polyline,
     matched in order (each station searches from the previous match on, 600 samples ahead)."""
@@ -196,47 +200,64 @@ class Placement:
                   math.sqrt(self.bend_weight) * (self.bend @ delta)]
         return np.concatenate(parts), dev
 
+    def _column(self, cfg, run, t_st, base_pn, base_pe, w, eps):
+        """One finite-difference column over the stretch waypoint ``w`` influences:
+        (first station, d offsets / d move) or None."""
+        nav = int(self.nav_index[w])
+        # the state when the item before this waypoint started (its line begins then)
+        t_done = run.events[nav - 2, K.E_T] if nav >= 2 else np.nan
+        if not math.isfinite(t_done):
+            t_done = run.events[nav - 1, K.E_T] if nav >= 1 else 0.0
+        if not math.isfinite(t_done):
+            return None
+        snaps = run.snaps
+        k = max(int(np.searchsorted(snaps[:, K.S_T], t_done - 0.3)) - 1, 0)
+        state = snaps[k]
+        pn, pe = base_pn.copy(), base_pe.copy()
+        pn[nav] += eps * self.normal_ne[w, 0]
+        pe[nav] += eps * self.normal_ne[w, 1]
+        t0 = state[K.S_T]
+        track, _, _ = self._fly(cfg, pn, pe, state, t0 + HORIZON_S, snap=False)
+        lo = int(np.searchsorted(t_st, t0))
+        hi = int(np.searchsorted(t_st, t0 + HORIZON_S - 4.0))
+        if hi <= lo or len(track) < 2:
+            return None
+        new = self._offsets(track, (lo, hi), k_start=0)
+        return lo, (new - run.offsets[lo:hi]) / eps
+
     def jacobian(self, delta, runs, eps=2.0):
-        """Finite differences, each column flown from the saved state before its waypoint."""
+        """Finite differences, each column flown from the saved state before its waypoint (the
+        columns on ``uavmission.dubins.threads()`` threads: the kernels release the GIL)."""
+        from ..dubins import threads
+
         n = len(self.free)
         nst = len(self.sx)
         nr = len(runs)
         rows = nr * nst + nr * len(self.target_station) + 2 * n - 1 + self.bend.shape[0]
         J = np.zeros((rows, n))
         base_pn, base_pe = self._positions(delta)
-        for r_i, (cfg, run) in enumerate(zip(self.cfgs, runs)):
-            tr = run.track
-            t_st = self._station_times(tr)
-            for col, w in enumerate(self.free):
-                nav = int(self.nav_index[w])
-                # the state when the item before this waypoint started (its line begins then)
-                t_done = run.events[nav - 2, K.E_T] if nav >= 2 else np.nan
-                if not math.isfinite(t_done):
-                    t_done = run.events[nav - 1, K.E_T] if nav >= 1 else 0.0
-                if not math.isfinite(t_done):
-                    continue
-                snaps = run.snaps
-                k = int(np.searchsorted(snaps[:, K.S_T], t_done - 0.3)) - 1
-                k = max(k, 0)
-                state = snaps[k]
-                pn, pe = base_pn.copy(), base_pe.copy()
-                pn[nav] += eps * self.normal_ne[w, 0]
-                pe[nav] += eps * self.normal_ne[w, 1]
-                t0 = state[K.S_T]
-                track, _, _ = self._fly(cfg, pn, pe, state, t0 + HORIZON_S, snap=False)
-                lo = int(np.searchsorted(t_st, t0))
-                hi = int(np.searchsorted(t_st, t0 + HORIZON_S - 4.0))
-                if hi <= lo or len(track) < 2:
-                    continue
-                new = self._offsets(track, (lo, hi), k_start=0)
-                d = (new - run.offsets[lo:hi]) / eps
-                J[r_i * nst + lo:r_i * nst + hi, col] = d / math.sqrt(nr)
-                # the target rows
-                wt = self.weights[0]
-                for ti, s_idx in enumerate(self.target_station):
-                    if lo <= s_idx < hi:
-                        J[nr * nst + r_i * len(self.target_station) + ti, col] = \
-                            math.sqrt(wt / nr) * d[s_idx - lo]
+        wt = self.weights[0]
+        workers = min(threads(), max(n // 8, 1))
+        pool = ThreadPoolExecutor(workers) if workers > 1 else None
+        try:
+            for r_i, (cfg, run) in enumerate(zip(self.cfgs, runs)):
+                t_st = self._station_times(run.track)
+                args = [(cfg, run, t_st, base_pn, base_pe, w, eps) for w in self.free]
+                cols = pool.map(lambda a: self._column(*a), args) if pool else (self._column(*a) for a in args)
+                for col, got in enumerate(cols):
+                    if got is None:
+                        continue
+                    lo, d = got
+                    hi = lo + len(d)
+                    J[r_i * nst + lo:r_i * nst + hi, col] = d / math.sqrt(nr)
+                    # the target rows
+                    for ti, s_idx in enumerate(self.target_station):
+                        if lo <= s_idx < hi:
+                            J[nr * nst + r_i * len(self.target_station) + ti, col] = \
+                                math.sqrt(wt / nr) * d[s_idx - lo]
+        finally:
+            if pool is not None:
+                pool.shutdown()
         ws, wr = self.weights[1], self.weights[2]
         base = nr * nst + nr * len(self.target_station)
         for i in range(n - 1):
@@ -290,6 +311,18 @@ class Placement:
             if not accepted:
                 break
         return delta, runs
+
+    def free_near(self, seqs, reach: int) -> np.ndarray:
+        """Indices into the free waypoints within ``reach`` waypoints of the mission items
+        ``seqs`` (as numbered in :meth:`mission_for`'s missions)."""
+        wp_seq = np.array([self.items.seqs[int(self.nav_index[w])] for w in range(len(self.nav_index))])
+        pos = np.zeros(len(wp_seq), bool)
+        for s in seqs:
+            if s is None:
+                continue
+            j = int(np.argmin(np.abs(wp_seq - int(s))))
+            pos[max(j - reach, 0):j + reach + 1] = True
+        return np.flatnonzero(pos[self.free])
 
     def mission_for(self, delta):
         """The mission with the path waypoints moved by ``delta``."""
@@ -348,15 +381,20 @@ class PlacementReport:
 
 
 #: the target weights the placement starts from (one solve each, the best result kept)
-TARGET_WEIGHTS = (30.0, 100.0)
+TARGET_WEIGHTS = (100.0, 300.0)
+#: factors applied in turn to the moves of the waypoints around a refused item (cumulative)
+BACK_OFF = (0.5, 0.5, 0.0, 0.0)
+#: how many waypoints either side of a refused item are backed off
+BACK_OFF_REACH = 3
 
 
 def place_waypoints(mission, waypoints, tour, frame, vehicle, *, altitude_amsl_m: float,
-                    iterations: int = 20, progress=None, acceptable=None):
+                    iterations: int = 20, progress=None, refused=None):
     """``(mission, PlacementReport)``: the ArduPilot ``mission`` built from ``waypoints`` (its
     meta names the first sampled waypoint's seq) with the path waypoints and the lead-in point
     moved so that the flight model flies the planned ``tour`` (see the module docstring);
-    ``acceptable(mission) -> bool`` rules candidates out (e.g. ones that do not validate).
+    ``refused(mission) -> seqs`` names the items that rule a candidate out (e.g. where it does
+    not validate; empty: acceptable): the moves of the waypoints around them are backed off.
     The vehicle's wind is used when its direction is known; a wind speed without a direction
     is planned for in the turn radius only (calm placement)."""
     import time
@@ -367,11 +405,14 @@ def place_waypoints(mission, waypoints, tour, frame, vehicle, *, altitude_amsl_m
     seqs = [first + i for i in range(len(keep))]
     is_target = list(np.asarray(waypoints.is_target, bool)[keep])
     heads = list(np.asarray(waypoints.heading, float)[keep])
-    lead = mission.items[first - 1] if first >= 1 else None
-    if lead is not None and lead.command == K_NAV_WAYPOINT and float(mission.meta.get("lead_in_m") or 0) > 0:
-        seqs.insert(0, first - 1)
-        is_target.insert(0, False)
-        heads.insert(0, heads[0])
+    # the lead-in start and the approach waypoints on the lead-in are free too
+    n_lead = int(mission.meta.get("lead_in_points") or 0)
+    chain = list(range(first - 1 - n_lead, first))
+    if (float(mission.meta.get("lead_in_m") or 0) > 0 and chain and chain[0] >= 0
+            and all(mission.items[s].command == K_NAV_WAYPOINT for s in chain)):
+        seqs = chain + seqs
+        is_target = [False] * len(chain) + is_target
+        heads = [heads[0]] * len(chain) + heads
     model = FlightModel.from_vehicle(vehicle, altitude_amsl_m=altitude_amsl_m,
                                      wind_mps=vehicle.wind_mps if vehicle.wind_from_deg is not None else 0.0)
     home = mission.home
@@ -388,10 +429,23 @@ def place_waypoints(mission, waypoints, tour, frame, vehicle, *, altitude_amsl_m
             before = prob.run(np.zeros(len(prob.free)))
             dev0 = np.mean([r.offsets for r in before], axis=0)
         delta, runs = prob.solve(iterations=iterations, progress=progress)
-        dev1 = np.mean([r.offsets for r in runs], axis=0)
         placed = prob.mission_for(delta)
-        if acceptable is not None and not acceptable(placed):
-            continue
+        bad = list(refused(placed)) if refused is not None else []
+        if bad:
+            # a few moved waypoints can read as a turn tighter than the vehicle's to the
+            # validator: back the moves around the refused items off rather than drop them all
+            delta = delta.copy()
+            for scale in BACK_OFF:
+                near = prob.free_near(bad, BACK_OFF_REACH)
+                delta[near] *= scale
+                placed = prob.mission_for(delta)
+                bad = list(refused(placed))
+                if not bad:
+                    runs = prob.run(delta)
+                    break
+            else:
+                continue
+        dev1 = np.mean([r.offsets for r in runs], axis=0)
         miss, dev = float(np.abs(dev1[prob.target_station]).max()), float(np.abs(dev1).max())
         if best is None or badness(miss, dev) < badness(best[1], best[2]):
             best = (placed, miss, dev, float(np.abs(delta).max()) if delta.size else 0.0)

@@ -151,8 +151,14 @@ class Scenario:
         from ..vehicle_params import ParamValue, merge, read_param_file
 
         v, p, t, lnd = self.vehicle, self.plan, self.takeoff, self.landing
-        # the aircraft: its parameter file, then the scenario's [params] (what it is flown with)
-        params = merge(*(read_param_file(f) for f in self.param_files),
+        # the aircraft, as the simulator `sitl run` starts has it: ArduPilot's SITL parameters
+        # underneath (what ArduPlane SITL flies when nothing else is given), its parameter file,
+        # then the scenario's [params]
+        base = []
+        if self.firmware == "ardupilot":
+            from .launch import ARDUPLANE_DEFAULTS
+            base.append(read_param_file(ARDUPLANE_DEFAULTS))
+        params = merge(*base, *(read_param_file(f) for f in self.param_files),
                        {k: ParamValue(k, val, f"{Path(self.source).name} [params]") for k, val in self.params.items()})
         vehicle = VehicleModel.from_options(self.firmware, radius_m=v.get("radius_m"),
                                             airspeed_mps=v.get("airspeed_mps"), bank_deg=v.get("bank_deg"),
