@@ -260,7 +260,9 @@ def test_mavsdk_vehicle_download_rules_the_client_relies_on():
 def test_lossy_download_never_makes_the_vehicle_end_its_transfer():
     # MAVSDK's vehicle ends a download on the sixth request in a row for one seq (test above). Every
     # round of the client asks for at least two different seqs, so even at 30 % loss the requests that
-    # reach the vehicle never repeat one seq six times in a row, and one attempt reads all 150 items
+    # reach the vehicle never repeat one seq six times in a row, and the read gets all 150 items. (One
+    # attempt nearly always does; when a single item is left, each round gets it with odds 0.7 x 0.7,
+    # so a few reads in a hundred end that attempt after six rounds -- the second keeps the items.)
     import random
     items = survey_items(150)
     up_parser = mavlink.MAVLink(None)
@@ -277,7 +279,7 @@ def test_lossy_download_never_makes_the_vehicle_end_its_transfer():
         arrived.extend(_requests(data, up_parser))
         return False
 
-    held = _upload_then_read(items, lossy_up, state, TransferOptions(), attempts=1, read_loss=(0.0, 0.3))
+    held = _upload_then_read(items, lossy_up, state, TransferOptions(), attempts=2, read_loss=(0.0, 0.3))
     assert compare_items(items, held, "generic") == []
     runs, longest = 1, 1
     for a, b in zip(arrived, arrived[1:]):

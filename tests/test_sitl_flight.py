@@ -140,21 +140,26 @@ def test_a_link_that_goes_quiet_in_flight_is_waited_for(tmp_path):
 
     from uavmission.bench.sitl_link import sitl_link
 
+    from uavmission.sitl.run import prepare
+
+    pr = prepare(SCENARIOS / "quick_arduplane.toml", naive=False)
+    first = pr.variant("dubins").target_seqs[0]       # the first target's item
     with sitl_link("ardupilot", speedup=10.0) as v:
         cut = {}
 
         def progress(text):
-            if text == "item 4/7" and not cut:
+            if text.startswith(f"item {first}/") and not cut:
                 cut["at"] = text
                 v.relay.cut = True
                 threading.Timer(4.0, lambda: setattr(v.relay, "cut", False)).start()
 
         tlog = tmp_path / "gap.tlog"
-        res = run(SCENARIOS / "quick_arduplane.toml", v.url, fly=True, tlog=str(tlog), progress=progress)
+        res = run(SCENARIOS / "quick_arduplane.toml", v.url, fly=True, tlog=str(tlog), progress=progress,
+                  prepared=pr)
     assert cut and res.flight_error is None, res.flight_error
     assert res.end.kind == "loiter"
     gaps = res.flight["link_gaps"]
-    assert len(gaps) == 1 and 3.0 < gaps[0]["seconds"] < 8.0 and gaps[0]["at_item"] == 4
+    assert len(gaps) == 1 and 3.0 < gaps[0]["seconds"] < 8.0 and gaps[0]["at_item"] == first
     # the vehicle flew on by itself: the recording has a hole of over 10 s of vehicle time, and
     # across it the aircraft went on along its mission (at least 150 m from where it was: the
     # targets are 250 m apart and the final loiter circles the last one, 500 m on)
@@ -162,4 +167,4 @@ def test_a_link_that_goes_quiet_in_flight_is_waited_for(tmp_path):
     k = int(np.argmax(np.diff(log.t_s)))
     moved = float(GEOD.inv(log.lon_deg[k], log.lat_deg[k], log.lon_deg[k + 1], log.lat_deg[k + 1])[2])
     before = [seq for t, seq, _w in log.mission_current if t <= log.t_s[k]]
-    assert log.t_s[k + 1] - log.t_s[k] > 10.0 and moved > 150.0 and max(before) <= 4
+    assert log.t_s[k + 1] - log.t_s[k] > 10.0 and moved > 150.0 and max(before) <= first
