@@ -10,6 +10,10 @@ import pytest
 
 
 os.environ.setdefault("MAVLINK20", "1")
+if os.environ.get("PYTEST_XDIST_WORKER"):
+    # the xdist workers already fill the cores, and the simulators the SITL tests start need theirs
+    # (PX4 SITL runs in real time): each worker computes on one thread
+    os.environ.setdefault("UAVMISSION_THREADS", "1")
 
 ROOT = Path(__file__).resolve().parent.parent
 FIXTURES = Path(__file__).resolve().parent / "fixtures"

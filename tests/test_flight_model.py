@@ -277,3 +277,31 @@ def test_a_refused_placement_is_backed_off_around_the_refused_item_only(monkeypa
           for it, b in zip(full.items, backed.items) if it.x]
     differs = [s for s, f, b in xy if float(np.hypot(*(f - b))) > 0.01]
     assert differs and all(abs(s - bad) <= place.BACK_OFF_REACH for s in differs), (bad, differs)
+
+
+def test_placement_is_the_same_on_one_thread_and_on_several(monkeypatch):
+    """The Jacobian's columns run on a thread pool; every column is its own flight, so the placed
+    mission is the same item for item whatever the number of threads."""
+    import uavmission.flight.place as place
+    from uavmission.bench.flight import target_set
+    from uavmission.dubins import set_threads
+    from uavmission.mission import MissionOptions
+    from uavmission.pipeline import PLACEMENT_APPROACH_RHO, local_frame, mission_from_tour
+    from uavmission.plan import plan_tour
+
+    monkeypatch.setattr(place, "TARGET_WEIGHTS", (100.0,))
+    targets, home = target_set("random-11-3")
+    v = VehicleModel.from_options("ardupilot", params=read_param_file(ROOT / "uavmission" / "data" / "arduplane_sitl.parm"))
+    frame = local_frame(targets)
+    tour = plan_tour(np.column_stack(frame.to_local(targets.lat_deg, targets.lon_deg)), v.turn_radius_m)
+    opts = MissionOptions(end="rtl", home=home)
+    wps, mission = mission_from_tour(tour, frame, v, opts, approach_m=PLACEMENT_APPROACH_RHO * v.turn_radius_m)
+    out = []
+    try:
+        for n in (1, 2):
+            set_threads(n)
+            out.append(place.place_waypoints(mission, wps, tour, frame, v, altitude_amsl_m=home[2] + opts.altitude_m,
+                                             iterations=4)[0])
+    finally:
+        set_threads(None)
+    assert out[0].items == out[1].items and out[0].items != mission.items
