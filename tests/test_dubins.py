@@ -355,6 +355,31 @@ def test_large_length_matrix_runs_parallel_and_agrees(p1):
     assert np.allclose(M.ravel(), ref.min(axis=0), rtol=1e-9, atol=1e-9)
 
 
+def test_thread_map_keeps_order_uses_threads_and_runs_nested_calls_in_place():
+    import threading
+
+    from uavmission.dubins import set_threads, thread_map
+    seen = set()
+    barrier = threading.Barrier(2, timeout=10)
+
+    def f(x):
+        seen.add(threading.current_thread().name)
+        if x < 2:
+            barrier.wait()  # two items at once: only when a second thread works
+        # a nested call from a pool thread runs in place (no wait on the pool it occupies)
+        return x * x + sum(thread_map(lambda y: y, range(3)))
+
+    set_threads(2)
+    try:
+        got = thread_map(f, range(40))
+        assert thread_map(f, []) == []
+        with pytest.raises(ZeroDivisionError):
+            thread_map(lambda x: 1 / (x - 7), range(20))
+    finally:
+        set_threads(None)
+    assert got == [x * x + 3 for x in range(40)] and len(seen) == 2
+
+
 @pytest.mark.parametrize("delta_psi", [5e-10, -5e-10, 3e-9, 1e-7])
 @pytest.mark.parametrize("dh", [0.0, 1.0, 4.0])
 def test_lsl_arcs_agree_with_lsl_length_at_the_sweep_edge(delta_psi, dh):

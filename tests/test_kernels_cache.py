@@ -15,8 +15,10 @@ import time
 
 from conftest import ROOT
 
+# the demo's plan without the waypoint placement (its flight-model kernels are not what this is
+# about, and it would triple the three runs' time)
 DEMO = ["plan", "examples/airfield_survey.csv", "--airspeed", "22", "--firmware", "ardupilot",
-        "--home", "47.397742,8.545594,488", "--json"]
+        "--home", "47.397742,8.545594,488", "--placement", "plain", "--json"]
 
 
 def _plan(cache_dir, *extra):

@@ -232,6 +232,27 @@ def test_approach_waypoints_go_first_when_over_budget():
     np.testing.assert_array_equal(w.xy, plain.xy)
 
 
+def test_approach_waypoints_shrink_to_fit_a_budget_between():
+    tour = _tour(*ZIGZAG, rho=80.0)
+    plain = sample_tour(tour)
+    full = sample_tour(tour, approach_m=120.0)
+    budget = (len(plain) + len(full)) // 2
+    w = sample_tour(tour, max_items=budget, approach_m=120.0)
+    assert len(plain) < len(w) <= budget
+    assert 0 < w.approach_m < 120.0 and any("reach" in m and "not 120 m" in m for m in w.warnings)
+    # every added waypoint lies on a straight, within the reduced reach of one of its ends
+    plain_set = {tuple(np.round(p, 9)) for p in plain.xy}
+    added = [p for p in w.xy if tuple(np.round(p, 9)) not in plain_set]
+    assert added
+    straights = _straights(tour)
+    for p in added:
+        d = [float(_seg_dist(p[None, :], a, b)[0]) for a, b, _ in straights]
+        k = int(np.argmin(d))
+        a, _, length = straights[k]
+        along = float(np.hypot(*(p - a)))
+        assert d[k] < 1e-6 and min(along, length - along) <= w.approach_m + 1e-6
+
+
 @pytest.mark.parametrize("bad", [-1.0, float("nan"), float("inf"), "x"])
 def test_bad_approach_distance(bad):
     with pytest.raises(InputError, match="approach distance"):

@@ -283,6 +283,10 @@ def test_ardupilot_scenario_is_planned_for_the_simulators_parameters(tmp_path):
                  '[params]\nNAVL1_PERIOD = 18\n')
     vehicle, _, _ = load_scenario(p).planning_options()
     assert vehicle.bank_deg == 40 and vehicle.l1_period_s == 18 and vehicle.param("WP_RADIUS") == 50
+    # a scenario that gives its radius keeps the simulator's bank limit and L1 terms (the placement's
+    # flight model and the look-ahead are the aircraft's)
+    vehicle, _, _ = load_scenario(ROOT / "sitl_scenarios" / "zigzag_tight.toml").planning_options()
+    assert (vehicle.turn_radius_m, vehicle.bank_deg, vehicle.l1_period_s) == (80.0, 65.0, 15.0)
     # PX4 scenarios get no ArduPilot file underneath
     vehicle, _, _ = load_scenario(ROOT / "sitl_scenarios" / "quick_px4.toml").planning_options()
     assert vehicle.param("WP_RADIUS") is None

@@ -110,3 +110,21 @@ def test_ardupilot_lookahead_is_min_of_rho_and_l1():
     assert VehicleModel.from_options("ardupilot", radius_m=150.0).lookahead_m == 150.0
     # an explicit radius below L1 keeps rho
     assert VehicleModel.from_options("ardupilot", radius_m=60.0, airspeed_mps=22.0).lookahead_m == 60.0
+
+
+def test_explicit_radius_keeps_the_aircraft_parameters():
+    # a given radius replaces what airspeed and bank say about rho only: the bank limit and the
+    # L1 terms of the parameter file still describe the aircraft (its flight model, the look-ahead)
+    from uavmission.vehicle_params import ParamValue
+
+    params = {n: ParamValue(n, v, "test.parm") for n, v in
+              (("ROLL_LIMIT_DEG", 65.0), ("NAVL1_PERIOD", 15.0), ("NAVL1_DAMPING", 0.8), ("AIRSPEED_CRUISE", 22.0))}
+    v = VehicleModel.from_options("ardupilot", radius_m=80.0, airspeed_mps=22.0, params=params)
+    assert (v.turn_radius_m, v.bank_deg, v.l1_period_s, v.l1_damping) == (80.0, 65.0, 15.0, 0.8)
+    # L1 = damping * period * V / pi = 0.8 * 15 * 22 / pi = 84.03 > rho: the look-ahead stays rho
+    assert v.lookahead_m == 80.0
+    # the airspeed is not taken from the file when the radius is given (no speed change written)
+    assert VehicleModel.from_options("ardupilot", radius_m=80.0, params=params).airspeed_mps is None
+    # the options still win over the file
+    w = VehicleModel.from_options("ardupilot", radius_m=80.0, bank_deg=40.0, l1_period_s=18.0, params=params)
+    assert (w.bank_deg, w.l1_period_s) == (40.0, 18.0)

@@ -333,8 +333,9 @@ def sample_tour(tour, tolerance_m: float = 1.0, max_items: int | None = None,
     """Waypoints along ``tour`` within ``tolerance_m`` of it, at most ``max_items`` of them.
 
     tolerance_m: how far (m) the polyline through the waypoints may leave the path.
-    max_items: waypoint budget (None: unlimited); the approach waypoints go first, then the
-        arcs are coarsened, then the targets alone.
+    max_items: waypoint budget (None: unlimited); the approach waypoints go first (those
+        farthest from the turns before the others), then the arcs are coarsened, then the
+        targets alone.
     max_step_rad: cap on the arc step (a firmware preference; relaxed first to fit).
     approach_m: waypoints on every straight within this distance (m) of its ends, at most
         ``APPROACH_STEP_RHO`` turn radii apart (:func:`approach_stations`); 0: a straight's
@@ -364,13 +365,20 @@ def sample_tour(tour, tolerance_m: float = 1.0, max_items: int | None = None,
         raise InputError(f"approach distance must be a finite number >= 0 m, got {approach_m}")
     warnings: list[str] = []
     if approach > 0:
-        estimate = _count_estimate(tour, step, approach)
-        if estimate <= (max_items if max_items is not None else MAX_SAMPLED_WAYPOINTS):
-            b = _build(tour, step, ends, tol, approach)
-            if max_items is None or len(b.rows) <= max_items:
-                return _to_waypoints(b, tour, tol, step, sagitta_m(rho, step), warnings, approach)
-        warnings.append(f"the waypoints on straights near turns were left out to fit "
-                        f"{max_items if max_items is not None else MAX_SAMPLED_WAYPOINTS} waypoints")
+        # as far from the turns as fits: whole approach steps less at a time
+        budget = max_items if max_items is not None else MAX_SAMPLED_WAYPOINTS
+        a_step = APPROACH_STEP_RHO * rho
+        k = int(math.ceil(approach / a_step - 1e-9))
+        for reach in [approach] + [j * a_step for j in range(k - 1, 0, -1)]:
+            if _count_estimate(tour, step, reach) > budget:
+                continue
+            b = _build(tour, step, ends, tol, reach)
+            if len(b.rows) <= budget:
+                if reach < approach:
+                    warnings.append(f"the waypoints on straights reach {reach:.0f} m from the turns (not "
+                                    f"{approach:.0f} m) to fit {budget} waypoints")
+                return _to_waypoints(b, tour, tol, step, sagitta_m(rho, step), warnings, reach)
+        warnings.append(f"the waypoints on straights near turns were left out to fit {budget} waypoints")
     estimate = _count_estimate(tour, step)
     if max_items is None and estimate > MAX_SAMPLED_WAYPOINTS:
         raise InputError(f"a tolerance of {tol:g} m on turns of radius {rho:g} m needs about {estimate} "

@@ -240,7 +240,9 @@ class VehicleModel:
             opt = OPTION_OF.get(name)
             if opt is not None and opts.get(opt) is not None:
                 chosen[name] = ParamValue(name, float(opts[opt]), flags[opt])
-            elif opt is not None and name in given and radius_m is None:
+            elif opt is not None and name in given and (radius_m is None or opt != "airspeed_mps"):
+                # a given radius replaces only what the airspeed and bank would say about rho:
+                # the bank limit and L1 terms still describe the aircraft (its flight model)
                 opts[opt] = given[name].value
         airspeed_mps, bank_deg = opts["airspeed_mps"], opts["bank_deg"]
         l1_period_s, l1_damping = opts["l1_period_s"], opts["l1_damping"]

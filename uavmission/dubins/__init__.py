@@ -41,7 +41,7 @@ from .kernel import WORDS  # noqa: E402
 from .path import DubinsPath, Segment  # noqa: E402
 
 __all__ = ["shortest_length", "shortest_path", "word_length", "length_matrix", "length_matrices",
-           "DubinsPath", "Segment", "WORDS", "threads", "set_threads"]
+           "DubinsPath", "Segment", "WORDS", "threads", "set_threads", "thread_map"]
 
 
 #: batched kernels use one more thread per this many paths (below it, handing
@@ -273,9 +273,53 @@ if hasattr(os, "register_at_fork"):
     os.register_at_fork(after_in_child=_after_fork_in_child)
 
 
+_in_pool = threading.local()  # set in the pool's threads: work they hand out runs in place
+
+
+def _run_in_pool(fn, *args):
+    _in_pool.active = True
+    try:
+        return fn(*args)
+    finally:
+        _in_pool.active = False
+
+
+def thread_map(fn, items, workers: int | None = None) -> list:
+    """``[fn(x) for x in items]`` on at most ``workers`` threads (default :func:`threads`;
+    the caller is one of them, the others come from the shared pool). For functions that
+    spend their time in the GIL-free kernels; called from a pool thread it runs in place."""
+    items = list(items)
+    t = min(threads() if workers is None else max(int(workers), 1), len(items))
+    if t <= 1 or getattr(_in_pool, "active", False):
+        return [fn(x) for x in items]
+    out: list = [None] * len(items)
+    order = iter(range(len(items)))
+    lock = threading.Lock()
+
+    def work() -> None:
+        while True:
+            with lock:
+                i = next(order, None)
+            if i is None:
+                return
+            out[i] = fn(items[i])
+
+    pool = _get_pool(t - 1)
+    futures = [pool.submit(_run_in_pool, work) for _ in range(t - 1)]
+    try:
+        work()
+    finally:
+        for f in futures:
+            if not f.cancel():  # one not started yet would find nothing left to do
+                f.result()
+    return out
+
+
 def _split(kernel, rows: int, row_size: int, args: tuple) -> None:
     """Run ``kernel(*args, i0, i1)`` over rows 0..rows, split over threads when big."""
     t = min(threads(), max(rows * row_size // PARALLEL_MIN_PATHS, 1), max(rows, 1))
+    if getattr(_in_pool, "active", False):
+        t = 1
     if t <= 1:
         kernel(*args, 0, rows)
         return

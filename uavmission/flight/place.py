@@ -27,7 +27,6 @@ also smooths the switching steps out of it.
 from __future__ import annotations
 
 import math
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -228,7 +227,7 @@ class Placement:
     def jacobian(self, delta, runs, eps=2.0):
         """Finite differences, each column flown from the saved state before its waypoint (the
         columns on ``uavmission.dubins.threads()`` threads: the kernels release the GIL)."""
-        from ..dubins import threads
+        from ..dubins import thread_map, threads
 
         n = len(self.free)
         nst = len(self.sx)
@@ -238,26 +237,21 @@ class Placement:
         base_pn, base_pe = self._positions(delta)
         wt = self.weights[0]
         workers = min(threads(), max(n // 8, 1))
-        pool = ThreadPoolExecutor(workers) if workers > 1 else None
-        try:
-            for r_i, (cfg, run) in enumerate(zip(self.cfgs, runs)):
-                t_st = self._station_times(run.track)
-                args = [(cfg, run, t_st, base_pn, base_pe, w, eps) for w in self.free]
-                cols = pool.map(lambda a: self._column(*a), args) if pool else (self._column(*a) for a in args)
-                for col, got in enumerate(cols):
-                    if got is None:
-                        continue
-                    lo, d = got
-                    hi = lo + len(d)
-                    J[r_i * nst + lo:r_i * nst + hi, col] = d / math.sqrt(nr)
-                    # the target rows
-                    for ti, s_idx in enumerate(self.target_station):
-                        if lo <= s_idx < hi:
-                            J[nr * nst + r_i * len(self.target_station) + ti, col] = \
-                                math.sqrt(wt / nr) * d[s_idx - lo]
-        finally:
-            if pool is not None:
-                pool.shutdown()
+        for r_i, (cfg, run) in enumerate(zip(self.cfgs, runs)):
+            t_st = self._station_times(run.track)
+            cols = thread_map(lambda w, c=cfg, r=run, t=t_st: self._column(c, r, t, base_pn, base_pe, w, eps),
+                              self.free, workers)
+            for col, got in enumerate(cols):
+                if got is None:
+                    continue
+                lo, d = got
+                hi = lo + len(d)
+                J[r_i * nst + lo:r_i * nst + hi, col] = d / math.sqrt(nr)
+                # the target rows
+                for ti, s_idx in enumerate(self.target_station):
+                    if lo <= s_idx < hi:
+                        J[nr * nst + r_i * len(self.target_station) + ti, col] = \
+                            math.sqrt(wt / nr) * d[s_idx - lo]
         ws, wr = self.weights[1], self.weights[2]
         base = nr * nst + nr * len(self.target_station)
         for i in range(n - 1):
