@@ -30,9 +30,10 @@ REQUIRED = {"survey_line", "zigzag_tight", "closed_loop", "long_route_200", "ant
 
 @functools.lru_cache(maxsize=None)
 def _prepared(path):
-    """prepare(path), once per scenario for this module (placing the 200-target route's
-    waypoints for the flight model takes minutes)."""
-    return prepare(path)
+    """prepare(path), once per scenario for this module. The 200-target route is prepared with
+    its waypoints on the planned path (placement "plain": moving 600 of them for the flight model
+    takes minutes and is tested on its own; the plain mission is the larger upload, 633 items)."""
+    return prepare(path, placement="plain" if path.stem == "long_route_200" else None)
 
 
 def _fields(it):
@@ -176,7 +177,8 @@ def test_cli_run_flies_a_mission_file_as_it_is(tmp_path, capsys):
 
 def test_run_refuses_to_upload_a_mission_with_errors(tmp_path):
     """The naive zig-zag is not flyable: asked to upload it, the run stops before the link."""
-    res = run(ROOT / "sitl_scenarios" / "zigzag_tight.toml", "udpout:127.0.0.1:9", variant="naive")
+    path = ROOT / "sitl_scenarios" / "zigzag_tight.toml"
+    res = run(path, "udpout:127.0.0.1:9", variant="naive", prepared=_prepared(path))
     assert res.uploaded is None and not res.ok
     assert "validation error" in res.notes[0]
 
@@ -198,7 +200,43 @@ def test_no_vehicle_is_a_link_error_exit_1(capsys):
     port = free_udp_port()
     scen = ROOT / "sitl_scenarios" / "survey_line.toml"
     with pytest.raises(LinkError, match="HEARTBEAT"):
-        run(scen, f"udpout:127.0.0.1:{port}", heartbeat_timeout_s=0.5)
+        run(scen, f"udpout:127.0.0.1:{port}", heartbeat_timeout_s=0.5, prepared=_prepared(scen))
+
+
+def test_placement_plain_keeps_the_waypoints_on_the_planned_path(capsys):
+    path = ROOT / "sitl_scenarios" / "zigzag_tight.toml"
+    placed, plain = _prepared(path), prepare(path, naive=False, placement="plain")
+    assert placed.variants[0].mission.meta["placement"]["used"] is True
+    assert "placement" not in plain.variants[0].mission.meta
+    # every sampled waypoint of the plain mission is on the planned Dubins path: its distance to the
+    # nearest chord of the path's dense samples (pyproj.Geod lengths, Heron's formula) is within
+    # the 1 m sampling tolerance
+    v = plain.variants[0]
+    lat, lon = np.asarray(v.planned_path.lat_deg), np.asarray(v.planned_path.lon_deg)
+    first = v.mission.meta["first_waypoint_seq"]
+    checked = 0
+    for it in v.mission.items[first:]:
+        if it.command != mavlink.MAV_CMD_NAV_WAYPOINT:
+            continue
+        k = int(np.argmin(np.hypot(lat - it.lat_deg, (lon - it.lon_deg) * math.cos(math.radians(it.lat_deg)))))
+        best = math.inf
+        for i in (k - 1, k):
+            if i < 0 or i + 1 >= len(lat):
+                continue
+            a = GEOD.inv(it.lon_deg, it.lat_deg, lon[i], lat[i])[2]
+            b = GEOD.inv(it.lon_deg, it.lat_deg, lon[i + 1], lat[i + 1])[2]
+            c = GEOD.inv(lon[i], lat[i], lon[i + 1], lat[i + 1])[2]
+            if c < 1e-9 or abs(a * a - b * b) >= c * c:   # the foot is outside the chord
+                best = min(best, a, b)
+            else:
+                s_ = 0.5 * (a + b + c)
+                best = min(best, 2.0 * math.sqrt(max(s_ * (s_ - a) * (s_ - b) * (s_ - c), 0.0)) / c)
+        assert best <= 1.0 + 0.05, (it.seq, best)
+        checked += 1
+    assert checked >= 10
+    # a mission file is flown as it is: no placement to choose
+    assert main(["sitl", "run", "x.plan", "--placement", "plain", "--connect", "udpout:127.0.0.1:9"]) == 2
+    assert "--placement applies to a scenario" in capsys.readouterr().err
 
 
 # ----------------------------------------------------------------------------- the format

@@ -40,6 +40,9 @@ def register(sub) -> None:
     r.add_argument("--fly-naive", action="store_true",
                    help="with --fly: then upload the naive mission and fly it from the air, scoring both")
     r.add_argument("--no-naive", action="store_true", help="do not build the naive comparison mission")
+    r.add_argument("--placement", choices=("predict", "plain"), default=None,
+                   help="a scenario's waypoint placement: predict (default; ArduPilot: moved so the flight model "
+                        "flies the plan) or plain (on the planned path), e.g. to fly both and compare")
     r.add_argument("--radius", type=float, metavar="M",
                    help="mission file only: turn radius its turns are validated against")
     r.add_argument("--airspeed", type=float, metavar="M/S",

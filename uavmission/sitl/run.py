@@ -95,10 +95,16 @@ def _validate(mission, scenario: Scenario | None, targets, radius_m=None, airspe
 
 
 def prepare(path: str | Path, *, naive: bool = True, radius_m: float | None = None,
-            airspeed_mps: float | None = None, firmware: str | None = None) -> Prepared:
-    """Plan and validate a scenario, or read and validate a mission file."""
+            airspeed_mps: float | None = None, firmware: str | None = None,
+            placement: str | None = None) -> Prepared:
+    """Plan and validate a scenario, or read and validate a mission file.
+
+    placement: a scenario's waypoint placement (``"predict"``, the default, or ``"plain"``:
+    the waypoints on the planned path, not moved for the flight model)."""
     p = Path(path)
     if p.suffix.lower() in MISSION_SUFFIXES:
+        if placement is not None:
+            raise InputError("--placement applies to a scenario; a mission file is flown as it is")
         from ..formats import read_mission, read_targets
         from .inputs import mission_polyline
         mission = read_mission(p, firmware=firmware)
@@ -121,6 +127,8 @@ def prepare(path: str | Path, *, naive: bool = True, radius_m: float | None = No
     sc = load_scenario(p)
     from ..pipeline import plan_mission
     options = sc.planning_options()
+    if placement is not None:
+        options = options._replace(mission=replace(options.mission, placement=placement))
     from ..kernels import ensure_compiled
     ensure_compiled("order" if options.planner.optimizes_order else options.planner.method)
     ensure_compiled("score")
@@ -573,7 +581,11 @@ def run_cli(args) -> int:
     if args.radius is not None or args.airspeed is not None:
         if Path(args.scenario).suffix.lower() not in MISSION_SUFFIXES:
             raise InputError("--radius / --airspeed apply to a mission file; a scenario has its own [vehicle]")
+        if args.placement is not None:
+            raise InputError("--placement applies to a scenario; a mission file is flown as it is")
         prepared = prepare(args.scenario, radius_m=args.radius, airspeed_mps=args.airspeed)
+    elif args.placement is not None:
+        prepared = prepare(args.scenario, naive=not args.no_naive, placement=args.placement)
     from ..link.params import parse_assignments
     set_params = parse_assignments(args.set_param)
     if args.connect is not None and args.speedup != 10.0:
