@@ -367,11 +367,36 @@ def wait_heartbeat(sitl: RunningSitl, timeout_s: float = 60.0) -> None:
                 conn.mav.send(hb)
             msg = conn.recv_match(type="HEARTBEAT", blocking=True, timeout=0.5)
             if msg is not None and msg.autopilot != mavlink.MAV_AUTOPILOT_INVALID:
+                if sitl.spec.firmware == "px4":
+                    _wait_px4_startup(sitl, deadline)
                 return
         raise LinkError(f"{sitl.spec.firmware} SITL sent no HEARTBEAT on {sitl.connect} in {timeout_s:g} s")
     finally:
         if conn is not None:
             conn.close()
+
+
+#: what PX4 prints once its startup script (rcS) has run to its end, `mavlink boot_complete` included
+PX4_STARTED = "Startup script returned successfully"
+
+
+def _wait_px4_startup(sitl: RunningSitl, deadline: float) -> None:
+    """PX4 sends HEARTBEATs from early in its startup script (its MAVLink instances start before
+    the script ends with `mavlink boot_complete`); a parameter read right after the first
+    HEARTBEAT of a PX4 started on a loaded machine went unanswered. Wait for the line the
+    script's end prints."""
+    while True:
+        try:
+            if PX4_STARTED in sitl.log_path.read_text(errors="replace"):
+                return
+        except OSError:
+            pass
+        if not sitl.alive():
+            raise LinkError(f"px4 SITL exited ({sitl.process.returncode}): {sitl.log_tail(5)}")
+        if time.monotonic() > deadline:
+            raise LinkError(f"px4 SITL did not finish its startup script (no '{PX4_STARTED}' in its log): "
+                            f"{sitl.log_tail(3)}")
+        time.sleep(0.2)
 
 
 __all__ = ["ENV_ARDUPLANE", "ENV_PX4", "DEFAULT_HOME", "SitlSpec", "RunningSitl", "start", "wait_heartbeat",

@@ -581,9 +581,7 @@ def run_cli(args) -> int:
     if args.radius is not None or args.airspeed is not None:
         if Path(args.scenario).suffix.lower() not in MISSION_SUFFIXES:
             raise InputError("--radius / --airspeed apply to a mission file; a scenario has its own [vehicle]")
-        if args.placement is not None:
-            raise InputError("--placement applies to a scenario; a mission file is flown as it is")
-        prepared = prepare(args.scenario, radius_m=args.radius, airspeed_mps=args.airspeed)
+        prepared = prepare(args.scenario, radius_m=args.radius, airspeed_mps=args.airspeed, placement=args.placement)
     elif args.placement is not None:
         prepared = prepare(args.scenario, naive=not args.no_naive, placement=args.placement)
     from ..link.params import parse_assignments
