@@ -64,10 +64,12 @@ def test_plan_all_outputs_read_by_real_readers(capsys, tmp_path, targets, ardupi
     from uavmission.pipeline import plan_mission
 
     out = {k: tmp_path / f"m.{k}" for k in ("plan", "waypoints", "png", "param", "geojson", "kml")}
+    # waypoints on the path (--placement plain): what the readers see is the same kind of items
+    # either way, and placing them twice (command and API) would double the test's time
     code, stdout, err = run(capsys, "plan", targets, "-o", out["plan"], "--waypoints", out["waypoints"],
                             "--plot", out["png"], "--params", out["param"], "--geojson", out["geojson"],
                             "--kml", out["kml"], "--airspeed", 22, "--bank", 65,
-                            "--l1-period", 15, "--end", "loiter", "--json", *FAST)
+                            "--l1-period", 15, "--end", "loiter", "--placement", "plain", "--json", *FAST)
     assert code == 0, err
     summary = json.loads(stdout)
     assert summary["turn_radius_m"] == 79.0 and summary["targets"] == 10
@@ -77,7 +79,7 @@ def test_plan_all_outputs_read_by_real_readers(capsys, tmp_path, targets, ardupi
     from uavmission.plan import PlannerOptions
     from uavmission.vehicle import VehicleModel
     ours = plan_mission(read_targets(targets), VehicleModel.from_options(airspeed_mps=22, bank_deg=65, l1_period_s=15),
-                        MissionOptions(end="loiter"), PlannerOptions(method="approx")).mission
+                        MissionOptions(end="loiter", placement="plain"), PlannerOptions(method="approx")).mission
     assert summary["items"] == len(ours.items)
     # MAVSDK (ArduPilot System) imports the .plan: plannedHomePosition as item 0, then exactly our items
     res = ardupilot_importer.raw.import_qgroundcontrol_mission_from_string(out["plan"].read_text())
