@@ -33,6 +33,13 @@ def _check(row, tlog, miss_limit, dev_limit, prediction_limit=2.5):
     for seq in row["target_seqs"]:
         i = next(k for k, t in enumerate(texts) if t.endswith("m") and f"waypoint #{seq} dist" in t)
         assert texts[i + 1].startswith(f"Mission: {seq + 1} "), texts[i:i + 3]
+    # the recording has the roll at the position's rate (ArduPlane's default: 1 Hz)
+    from pymavlink import mavutil
+    log = mavutil.mavlink_connection(str(tlog))
+    count = {"ATTITUDE": 0, "GLOBAL_POSITION_INT": 0}
+    while (msg := log.recv_match(type=list(count))) is not None:
+        count[msg.get_type()] += 1
+    assert count["ATTITUDE"] >= 0.8 * count["GLOBAL_POSITION_INT"], count
 
 
 @pytest.mark.arduplane

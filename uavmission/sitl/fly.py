@@ -4,7 +4,8 @@ The sequence, each step as ArduPlane SITL (ArduPilot 90700977c5) and PX4 SITL wi
 SIH (PX4 02e73e3b6f) answered it (docs/sitl.md, docs/firmware.md):
 
 1. **streams**: ``MAV_CMD_SET_MESSAGE_INTERVAL`` for GLOBAL_POSITION_INT
-   (``position_rate_hz``), MISSION_CURRENT, GPS_RAW_INT and HOME_POSITION, plus the
+   (``position_rate_hz``; on ArduPilot ATTITUDE at the same rate),
+   MISSION_CURRENT, GPS_RAW_INT and HOME_POSITION, plus the
    legacy REQUEST_DATA_STREAM for autopilots that ignore the command. PX4 SITL streams
    attitude, targets and servo outputs at hundreds of messages per second on its
    ground-station link; those are turned off for this link (:data:`PX4_QUIET`), which
@@ -481,6 +482,10 @@ class Flight:
                 (C.MAVLINK_MSG_ID_GPS_RAW_INT, 1_000_000), (C.MAVLINK_MSG_ID_HOME_POSITION, 2_000_000)]
         if self.firmware == "px4":
             asks += [(msgid, -1) for msgid in PX4_QUIET]
+        elif self.firmware == "ardupilot":
+            # the roll at the position's rate: a recording then shows where the aircraft and the
+            # flight model part (ArduPlane streams it at 1 Hz by default)
+            asks.append((C.MAVLINK_MSG_ID_ATTITUDE, interval))
         for msgid, us in asks:
             self.command(C.MAV_CMD_SET_MESSAGE_INTERVAL, (msgid, us), attempts=1)
         rate = max(1, int(round(self.opt.position_rate_hz)))
