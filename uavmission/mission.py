@@ -550,7 +550,7 @@ def build(waypoints, frame, vehicle, options: MissionOptions | None = None, *,
         # the lead-in is a straight like any other: with the sampling's approach waypoints on
         # the straights, it gets them too (the placement moves them)
         from .sample import approach_stations
-        for d in approach_stations(lead, float(waypoints.approach_m), rho):
+        for d in approach_stations(lead, waypoints.approach_m, rho):
             if lead - d < LEAD_POINT_CLEARANCE_M:
                 continue
             q = first_xy + d * _u(h0)

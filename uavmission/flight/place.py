@@ -9,8 +9,8 @@ reaches it -- and runs the DO_ items after it -- at the target) the look-ahead c
 over the last ~90 m before the target. The straights carry waypoints within 1.5 rho of each
 turn (``uavmission.sample.approach_stations``): without them the look-ahead jumps from a
 straight's end to a waypoint well into the next arc and the aircraft cuts inside it before
-the turn begins, where nothing could be moved to stop it. The placement shifts each path waypoint along its
-path normal by ``delta_i`` (targets stay where they are) to minimise
+the turn begins, where nothing could be moved to stop it. The placement shifts each path
+waypoint along its path normal by ``delta_i`` (targets stay where they are) to minimise
 
     sum over stations s of  d(s)^2  +  w_t sum over targets  d(T)^2
       + w_s sum (delta_{i+1} - delta_i)^2 + w_r sum delta_i^2
