@@ -199,6 +199,41 @@ def test_no_space_for_too_long_says_so():
         client.upload(up.items)
 
 
+def test_denied_while_another_upload_holds_the_vehicle_is_retried():
+    # ArduPilot denies a COUNT while it receives another system's upload, until it drops that one (8 s)
+    up, _ = transfers()
+    first = recorded()
+    denied = [first[0], vehicle_msg(mavlink.MAVLink_mission_ack_message(255, 190, mavlink.MAV_MISSION_DENIED, 0))]
+    vehicle = ReplayVehicle(denied * 4 + first)
+    client = MissionClient(vehicle, 1, 1, TransferOptions(ready_timeout_s=10), firmware="ardupilot")
+    summary = upload_mission(client, Mission(items=up.items, firmware="ardupilot"), verify=True)
+    assert summary["verified"] and vehicle.t >= 4.0  # waited ~1 s per refusal
+    assert "MISSION_COUNT answered MAV_MISSION_DENIED" in summary["transfers"][0]["notes"][0]
+
+
+def test_denied_for_too_long_says_so_in_one_line():
+    up, _ = transfers()
+    denied = [recorded()[0], vehicle_msg(mavlink.MAVLink_mission_ack_message(255, 190, mavlink.MAV_MISSION_DENIED, 0))]
+    vehicle = ReplayVehicle(denied * 50)
+    client = MissionClient(vehicle, 1, 1, TransferOptions(ready_timeout_s=5), firmware="ardupilot")
+    with pytest.raises(MissionResultError, match="MAV_MISSION_DENIED .*retrying for [5-9] s: the vehicle may be "
+                                                 "receiving an upload from another ground station") as exc:
+        client.upload(up.items)
+    assert "\n" not in str(exc.value) and not exc.value.items_requested
+
+
+def test_denied_after_the_first_request_is_final():
+    up, _ = transfers()
+    script = recorded()
+    first_request = next(i for i, m in enumerate(script) if m.get_type() == "MISSION_REQUEST")
+    denied = vehicle_msg(mavlink.MAVLink_mission_ack_message(255, 190, mavlink.MAV_MISSION_DENIED, 0))
+    vehicle = ReplayVehicle(script[:first_request + 1] + [denied] * 50)
+    client = MissionClient(vehicle, 1, 1, TransferOptions(ready_timeout_s=10), firmware="ardupilot")
+    with pytest.raises(MissionResultError, match="MAV_MISSION_DENIED") as exc:
+        client.upload(up.items)
+    assert "retrying" not in str(exc.value) and vehicle.t < 1.0
+
+
 # INVALID_SEQUENCE (ArduPilot's answer to an item it did not ask for) and OPERATION_CANCELLED (the end
 # of an earlier transfer) are never a refusal of ours; NO_SPACE has its own tests
 RESULTS = [e for v, e in mavlink.enums["MAV_MISSION_RESULT"].items()
@@ -214,7 +249,7 @@ def test_every_refusal_is_a_clear_error(entry):
     count = recorded()[0]
     refusal = [count, vehicle_msg(mavlink.MAVLink_mission_ack_message(255, 190, value, 0))]
     # a vehicle repeats its refusal for every COUNT (one ERROR alone may answer an earlier transfer's
-    # copy; PX4 answers ERROR while busy, which is waited out for --ready-timeout)
+    # copy; PX4 answers ERROR while busy and ArduPilot DENIED, both waited out for --ready-timeout)
     vehicle = ReplayVehicle(refusal * 50)
     client = MissionClient(vehicle, 1, 1, TransferOptions(ready_timeout_s=3))
     with pytest.raises(MissionResultError) as exc:

@@ -9,7 +9,9 @@ PX4's onboard link), never by the code under test.
 
 from __future__ import annotations
 
+import contextlib
 import json
+import re
 import time
 
 import pytest
@@ -202,6 +204,72 @@ def test_cli_says_before_and_after_that_700_items_do_not_fit_arduplane(ap, tmp_p
     assert ('the vehicle stores at most 655 items ("Only 655 items are supported"), this list has 700; nothing '
             'was written, the vehicle keeps what it held') in err[0]
     assert compare_items(before, ap.truth(), "ardupilot") == []
+
+
+@contextlib.contextmanager
+def _upload_held_open_by_another_system(v, count: int = 20):
+    """A second ground station (system 254) on ArduPlane's SERIAL1 sends MISSION_COUNT and never an item.
+
+    ArduPlane then denies every other system's MISSION_COUNT until it gives this upload up, 8 s
+    without an item (``upload_timeout_ms``); yields the time its first request for item 0 came.
+    ``count`` above the vehicle's list keeps that list whole (a COUNT cuts a longer list to it).
+    """
+    from uavmission.mavlink import mavutil
+    conn = mavutil.mavlink_connection(f"tcp:127.0.0.1:{5762 + 10 * v.sitl.instance}", source_system=254,
+                                      source_component=190, autoreconnect=False)
+    try:
+        hb = conn.wait_heartbeat(timeout=10)
+        assert hb is not None, "no HEARTBEAT on ArduPlane's SERIAL1"
+        deadline = time.monotonic() + 10
+        while True:
+            assert time.monotonic() < deadline, "ArduPlane never asked the other ground station for an item"
+            conn.mav.send(mavlink.MAVLink_mission_count_message(hb.get_srcSystem(), hb.get_srcComponent(),
+                                                                count, MISSION))
+            req = conn.recv_match(type=["MISSION_REQUEST", "MISSION_REQUEST_INT"], blocking=True, timeout=1.0)
+            if req is not None and req.target_system == 254 and req.seq == 0:
+                break
+        yield time.monotonic()
+    finally:
+        conn.close()
+
+
+@pytest.mark.arduplane
+def test_upload_waits_while_arduplane_receives_another_ground_stations_upload(ap):
+    """DENIED before the first request: another system's upload holds the vehicle; ours is retried
+    once a second and goes through when ArduPlane drops the other one (8 s after its COUNT)."""
+    ap.set_faults(0.0)
+    ours = trial_items(8, 13)
+    with Link(ap.url) as link:
+        client = _client(ap, link)
+        with _upload_held_open_by_another_system(ap) as held_from:
+            report = client.upload(ours)
+            waited = time.monotonic() - held_from
+        assert any("MISSION_COUNT answered MAV_MISSION_DENIED" in note for note in report.notes), report.notes
+        assert report.attempts == 1 and 5.0 < waited < 12.0, (waited, report.notes)
+        assert compare_items(ours, client.download(), "ardupilot") == []
+
+
+@pytest.mark.arduplane
+def test_upload_denied_for_longer_than_the_ready_timeout_fails_in_one_line(ap, tmp_path, capsys):
+    """With --ready-timeout 3 (under ArduPlane's 8 s) the other system's upload outlasts ours: one
+    line naming DENIED and the time retried, and the vehicle keeps the mission it had."""
+    from uavmission.formats import write_mission
+    ap.set_faults(0.0)
+    before = trial_items(6, 14)
+    plan = tmp_path / "ours.plan"
+    write_mission(str(plan), Mission(items=trial_items(8, 15), firmware="ardupilot"))
+    with Link(ap.url) as link:
+        upload_mission(_client(ap, link), Mission(items=before, firmware="ardupilot"))
+    capsys.readouterr()
+    with _upload_held_open_by_another_system(ap):
+        code = main(["upload", str(plan), "--connect", ap.url, "--ready-timeout", "3"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 1 and len(err) == 1, err
+    assert "refused by the vehicle: MAV_MISSION_DENIED" in err[0] and "still refused after retrying for" in err[0]
+    assert re.search(r"retrying for [34] s: the vehicle may be receiving an upload from another ground station",
+                     err[0]), err[0]
+    with Link(ap.url) as link:      # the download waits out the other upload's DENIED too
+        assert compare_items(before, _client(ap, link).download(), "ardupilot") == []
 
 
 @pytest.mark.arduplane

@@ -82,7 +82,8 @@ def _add_link_arguments(p: argparse.ArgumentParser) -> None:
                    help="consecutive item requests per round when downloading (default 8; 1 on PX4)")
     t.add_argument("--attempts", type=int, default=3, help="whole transfers tried before failing (default 3)")
     t.add_argument("--ready-timeout", type=float, default=30.0, metavar="S",
-                   help="keep retrying while the vehicle answers NO_SPACE before the first request (default 30 s)")
+                   help="keep retrying while the vehicle answers NO_SPACE or DENIED before a transfer starts "
+                        "(default 30 s)")
     o = p.add_argument_group("output")
     o.add_argument("--progress", action="store_true", help="draw a progress bar even when stderr is not a terminal")
     o.add_argument("--json", action="store_true", help="print a JSON summary on stdout")

@@ -29,10 +29,12 @@ docs/firmware.md, measured on ArduPlane and PX4 SITL):
   transfer is restarted, up to ``attempts`` times, then it fails with
   :class:`UploadFailed` saying what the vehicle holds, read back. Success is
   never reported for a partial mission.
-* NO_SPACE before the first request is retried every second for
-  ``ready_timeout_s`` (ArduPlane right after boot: "Only 0 items are
-  supported"); with "Only N items are supported", N > 0, it is the vehicle's
-  capacity and is reported at once.
+* NO_SPACE and DENIED before the first request are retried every second for
+  ``ready_timeout_s``: ArduPlane right after boot says NO_SPACE ("Only 0 items
+  are supported"), ArduPilot receiving another system's upload says DENIED
+  (until it gives that one up, 8 s without an item). NO_SPACE with "Only N
+  items are supported", N > 0, is the vehicle's capacity and is reported at
+  once; DENIED after the first request is final.
 * Any other MAV_MISSION_RESULT is a :class:`MissionResultError` naming it.
 * Ctrl-C sends MISSION_ACK OPERATION_CANCELLED before the interrupt goes on.
 
@@ -74,6 +76,14 @@ RESULT_HINTS = {
     mavlink.MAV_MISSION_INVALID_SEQUENCE: "an item arrived out of sequence",
     mavlink.MAV_MISSION_DENIED: "the vehicle is not accepting missions now (denied)",
     mavlink.MAV_MISSION_OPERATION_CANCELLED: "the transfer was cancelled",
+}
+
+
+#: refusals of MISSION_COUNT that only mean "not now" before the first request (retried for
+#: ``ready_timeout_s``), with what a refusal that lasts says about the vehicle
+_NOT_READY = {
+    mavlink.MAV_MISSION_NO_SPACE: "",
+    mavlink.MAV_MISSION_DENIED: ": the vehicle may be receiving an upload from another ground station",
 }
 
 
@@ -177,7 +187,8 @@ class TransferOptions:
     #: unrequested items after the requested one sent with it (0: none; see docs/upload.md for when more pays)
     lookahead: int = 0
     attempts: int = 3              #: whole transfers tried before giving up
-    ready_timeout_s: float = 30.0  #: how long NO_SPACE before the first request is retried
+    #: how long NO_SPACE / DENIED before an upload's first request, and DENIED to a download, are retried
+    ready_timeout_s: float = 30.0
     #: download requests per round: consecutive seqs, at least 2 (MAVSDK, ArduPilot); 1 = only the
     #: wanted seq (PX4 aborts a download on any request but the expected seq or the one before);
     #: None = 1 for a PX4 vehicle (its HEARTBEAT, else firmware "px4"), else 8
@@ -459,7 +470,7 @@ class MissionClient:
         next_timer = now + opt.item_timeout_s
         last_req = -1
         highest_sent = -1
-        no_space_since = None
+        refused_at: dict[int, float] = {}  # NO_SPACE / DENIED -> when it first answered our COUNT
         soft_end = None  # (time, result) of an ERROR / CANCELLED the vehicle may have ended the transfer with
         busy_since = None  # when the vehicle first answered our COUNT with ERROR
         rto = self._rto_upload = getattr(self, "_rto_upload", None) or _Rto(opt.item_timeout_s)
@@ -511,16 +522,23 @@ class MissionClient:
                         # else: an earlier transfer's answer
                     elif r == mavlink.MAV_MISSION_INVALID_SEQUENCE:
                         pass  # ArduPilot's answer to an item it did not ask for (a copy); it asks again
-                    elif r == mavlink.MAV_MISSION_NO_SPACE and last_req < 0 and n > 0:
-                        capacity = self._capacity_refusal(n, mission_type, what)
-                        if capacity is not None:
-                            raise capacity
-                        if no_space_since is None:
-                            no_space_since = now
-                        waited = now - no_space_since
+                    elif r in _NOT_READY and last_req < 0 and n > 0:
+                        # the vehicle cannot take a mission yet: ArduPlane right after boot (NO_SPACE,
+                        # "Only 0 items are supported"), or ArduPilot receiving another system's or
+                        # component's upload (DENIED until it gives that up: 8 s without an item from it)
+                        if r == mavlink.MAV_MISSION_NO_SPACE:
+                            capacity = self._capacity_refusal(n, mission_type, what)
+                            if capacity is not None:
+                                raise capacity
+                        if r not in refused_at:
+                            refused_at[r] = now
+                            report.notes.append(f"attempt {report.attempts}: MISSION_COUNT answered "
+                                                f"{result_name(r)}; retrying once a second for up to "
+                                                f"{opt.ready_timeout_s:g} s")
+                        waited = now - min(refused_at.values())
                         if waited >= opt.ready_timeout_s:
-                            raise MissionResultError(r, mission_type, what,
-                                                     f"; still refused after retrying for {waited:.0f} s{said()}")
+                            raise MissionResultError(r, mission_type, what, f"; still refused after retrying for "
+                                                     f"{waited:.0f} s{_NOT_READY[r]}{said()}")
                         silent, last_heard = 0, now
                         next_timer = now + 1.0  # not ready yet: ask again in a second
                     elif r in (mavlink.MAV_MISSION_ERROR, mavlink.MAV_MISSION_OPERATION_CANCELLED):
