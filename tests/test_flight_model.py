@@ -126,6 +126,18 @@ def test_default_acceptance_is_the_turn_distance():
     assert max(said) == pytest.approx(d90, abs=2.5)
 
 
+def test_turn_rate_law_is_the_documented_one_at_every_bank():
+    """Course rate k g tan(phi) / V, k = 0.77 from 45 deg up and 0.07 less per unit of (1 - tan phi)
+    below (the fit to the 2026-12-24 bench flights, docs/flight.md), odd in the bank."""
+    model = FlightModel(**SITL_MODEL)
+    cfg, v, g = model.cfg(), model.true_airspeed_mps, 9.80665
+    for deg, k in [(10.0, 0.77 - 0.07 * (1 - math.tan(math.radians(10.0)))), (30.0, 0.7404145), (45.0, 0.77),
+                   (60.0, 0.77), (-30.0, 0.7404145)]:
+        phi = math.radians(deg)
+        assert K._turn_rate(cfg, phi, v) == pytest.approx(k * g * math.tan(phi) / v, rel=1e-6), deg
+    assert K._turn_rate(cfg, 0.0, v) == 0.0
+
+
 def test_eas2tas_is_the_isa_ratio():
     # ISA: T = 288.15 - 0.0065 h, rho/rho0 = (T/T0)^(g/(R L) - 1); ArduPlane SITL logged 1.0288 at 588 m
     assert eas2tas(0.0) == pytest.approx(1.0)

@@ -26,10 +26,10 @@ What is modelled, as ArduPlane (ArduPilot master, 2025) does it -- the facts com
 
 The airframe -- what an aircraft does with a roll demand -- is a second-order roll
 response (rate demand ``(phi_d - phi) / tau_att`` within +-rate_max, the roll rate
-following it with lag ``tau_rate``) and a turn whose rate tends to
-``k_turn g tan(phi) / V`` (instantly, or through a second-order response with natural
-frequency ``turn_wn``, damping ``turn_zeta`` and a lead ``turn_tz``), at a constant true
-airspeed in a steady wind. :mod:`uavmission.flight.model` holds the constants and where
+following it with lag ``tau_rate``) and a turn whose rate tends to ``k g tan(phi) / V``
+with k depending on the bank (:func:`_turn_rate`) -- instantly, or through a second-order
+response with natural frequency ``turn_wn``, damping ``turn_zeta`` and a lead ``turn_tz`` --
+at a constant true airspeed in a steady wind. :mod:`uavmission.flight.model` holds the constants and where
 they were measured.
 
 Internally north/east as in ArduPilot (bearings clockwise from north); the callers convert.
@@ -59,8 +59,8 @@ STOP = 5            # an item the model does not fly: the prediction ends when i
 C_TAS, C_ROLL_LIMIT, C_PERIOD, C_DAMPING, C_XTRACK_I, C_WP_RADIUS, C_EAS2TAS = range(7)
 C_TAU_ATT, C_TAU_RATE, C_RATE_MAX, C_K_TURN, C_TURN_WN, C_TURN_ZETA, C_TURN_TZ = range(7, 14)
 C_NAV_DT, C_DT, C_SAMPLE_DT, C_LOITER_RAD, C_WIND_N, C_WIND_E, C_NAV_PHASE = range(14, 21)
-C_K_TURN3 = 21
-N_CFG = 22
+C_K_TURN3, C_K_TURN_SHALLOW = 21, 22
+N_CFG = 23
 
 # state (S) indices: aircraft, guidance, mission
 S_T, S_N, S_E, S_CHI, S_PHI, S_P, S_W, S_DW, S_U = range(9)          # time, position, air heading,
@@ -314,6 +314,17 @@ def _nav_cycle(st, kind, pos_n, pos_e, acc_m, passby_m, radius_m, turns, next_co
         _start_item(st, kind, pos_n, pos_e, next_course, home_n, home_e)
 
 
+@njit(cache=True)
+def _turn_rate(cfg, phi, V):
+    """The course rate (rad/s) the airframe tends to at bank ``phi`` and true airspeed ``V``:
+    ``k g tan(phi) / V``, k = k_turn less k_turn_shallow per unit of (1 - tan phi) below 45 deg,
+    plus k_turn_steep per unit of (tan phi - 1) beyond 45 deg."""
+    tp = math.tan(phi)
+    a = abs(tp)
+    k = cfg[C_K_TURN] - cfg[C_K_TURN_SHALLOW] * max(1.0 - a, 0.0)
+    return (k * tp + cfg[C_K_TURN3] * math.copysign(max(a - 1.0, 0.0), tp)) * G / V
+
+
 @njit(cache=True, nogil=True)
 def simulate(kind, pos_n, pos_e, acc_m, passby_m, radius_m, turns, next_course, home_n, home_e,
              cfg, st, until_t, after_s, track, events, snapshots, snap_every):
@@ -337,8 +348,7 @@ def simulate(kind, pos_n, pos_e, acc_m, passby_m, radius_m, turns, next_course, 
     rows = 0
     snaps = 0
     if math.isnan(st[S_U]):
-        tp = math.tan(st[S_PHI])
-        st[S_U] = (cfg[C_K_TURN] * tp + cfg[C_K_TURN3] * math.copysign(max(abs(tp) - 1.0, 0.0), tp)) * G / V
+        st[S_U] = _turn_rate(cfg, st[S_PHI], V)
         st[S_W] = st[S_U]
         st[S_DW] = 0.0
     nav_count = 0
@@ -363,8 +373,7 @@ def simulate(kind, pos_n, pos_e, acc_m, passby_m, radius_m, turns, next_course, 
         pdem = min(max((st[S_NAV_ROLL] - phi) / cfg[C_TAU_ATT], -cfg[C_RATE_MAX]), cfg[C_RATE_MAX])
         p += (pdem - p) * dt / cfg[C_TAU_RATE]
         phi += p * dt
-        tp = math.tan(phi)
-        u = (cfg[C_K_TURN] * tp + cfg[C_K_TURN3] * math.copysign(max(abs(tp) - 1.0, 0.0), tp)) * G / V
+        u = _turn_rate(cfg, phi, V)
         wn_t = cfg[C_TURN_WN]
         if wn_t > 0:
             du = (u - st[S_U]) / dt

@@ -13,8 +13,12 @@ dataflash log of a flight (ATT.DesRoll -> SIM.Roll, SIM2 velocities; docs/flight
 
 * roll: rate demand ``(phi_d - phi) / 0.15 s`` within +-110 deg/s, the roll rate following
   with a 0.22 s lag (0.45 deg rms over a 180 s flight);
-* turn: the course turns at ``0.745 g tan(phi) / V`` -- a quarter less than a coordinated
-  turn; measured 0.74-0.76 in steady loiters of 70-220 m radius at 19-47 deg of bank;
+* turn: the course turns at ``k g tan(phi) / V`` -- a quarter less than a coordinated
+  turn; measured 0.74-0.76 in steady loiters of 70-220 m radius at 19-47 deg of bank, and
+  fitted as k = 0.77 from 45 deg of bank up, 0.07 less per unit of (1 - tan phi) below it
+  (0.747 at 34 deg): with a constant 0.76 the 30 calm and windy ``bench flight`` missions of
+  2026-12-24 flew every steady arc 0.8 m wider than predicted at the 34 deg of ArduPlane's
+  stock parameters, and 0.0-0.3 m at the 42-45 deg of plane.parm (docs/flight.md);
 * speed: the true airspeed flown is 1.027 x AIRSPEED_CRUISE x EAS2TAS (SITL's airspeed
   sensor reads 2.7 % low: 23.25 m/s flown for 22 m/s at 588 m AMSL).
 
@@ -52,8 +56,9 @@ class Airframe:
     tau_att_s: float = 0.15        #: roll angle error -> rate demand time constant
     tau_rate_s: float = 0.22       #: roll-rate response lag
     rate_max_dps: float = 110.0    #: roll-rate limit
-    k_turn: float = 0.76           #: course rate / (g tan(phi) / V) in a steady turn
+    k_turn: float = 0.77           #: course rate / (g tan(phi) / V) in a steady turn at 45 deg of bank
     k_turn_steep: float = 0.0      #: extra per unit of tan(phi) beyond 45 deg of bank
+    k_turn_shallow: float = 0.07   #: k_turn less this per unit of (1 - tan(phi)) below 45 deg of bank
     turn_wn: float = 0.0           #: rad/s; > 0: second-order course-rate response
     turn_zeta: float = 0.26
     turn_tz_s: float = 0.31
@@ -135,6 +140,7 @@ class FlightModel:
         c[K.C_RATE_MAX] = math.radians(a.rate_max_dps)
         c[K.C_K_TURN] = a.k_turn
         c[K.C_K_TURN3] = a.k_turn_steep
+        c[K.C_K_TURN_SHALLOW] = a.k_turn_shallow
         c[K.C_TURN_WN] = a.turn_wn
         c[K.C_TURN_ZETA] = a.turn_zeta
         c[K.C_TURN_TZ] = a.turn_tz_s
