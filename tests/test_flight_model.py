@@ -254,10 +254,11 @@ def test_arduplane_steering_points_are_not_corners():
     assert not validate_mission(mission(0.0), radius_m=50.0).ok
 
 
-def test_a_refused_placement_is_backed_off_around_the_refused_item_only(monkeypatch):
+def test_a_refused_placement_is_backed_off_around_the_refused_item_and_the_rest_re_placed(monkeypatch):
     """When the validator refuses a placed mission at some item, the moves of the waypoints around
-    that item are halved (and so on) instead of the whole placement being dropped; every other
-    waypoint keeps its move."""
+    that item are halved (and so on) instead of the whole placement being dropped; the other
+    waypoints are then placed again around the held ones, and that is kept if it validates --
+    else every other waypoint keeps its first move."""
     import uavmission.flight.place as place
     from uavmission.bench.flight import target_set
     from uavmission.mission import MissionOptions
@@ -276,19 +277,32 @@ def test_a_refused_placement_is_backed_off_around_the_refused_item_only(monkeypa
     full, _ = place.place_waypoints(mission, wps, tour, frame, v, altitude_amsl_m=alt)
     seqs = [it.seq for it in full.items if it.command == M.MAV_CMD_NAV_WAYPOINT]
     bad = seqs[len(seqs) // 2]
-    calls = []
 
-    def refuse_once(m):
-        calls.append(m)
-        return [bad] if len(calls) == 1 else []
-    backed, rep = place.place_waypoints(mission, wps, tour, frame, v, altitude_amsl_m=alt, refused=refuse_once)
-    assert len(calls) == 2                 # refused, then the backed-off candidate taken
-    assert len(backed.items) == len(full.items) and rep.after_miss_max_m < rep.before_miss_max_m
-    xy = [(it.seq, np.array(frame.to_local(it.x / 1e7, it.y / 1e7), dtype=float),
-           np.array(frame.to_local(b.x / 1e7, b.y / 1e7), dtype=float))
-          for it, b in zip(full.items, backed.items) if it.x]
-    differs = [s for s, f, b in xy if float(np.hypot(*(f - b))) > 0.01]
-    assert differs and all(abs(s - bad) <= place.BACK_OFF_REACH for s in differs), (bad, differs)
+    def moved_from_full(placed):
+        return [it.seq for it, b in zip(full.items, placed.items) if it.x and
+                float(np.hypot(*(np.array(frame.to_local(it.x / 1e7, it.y / 1e7), dtype=float)
+                                 - np.array(frame.to_local(b.x / 1e7, b.y / 1e7), dtype=float)))) > 0.01]
+
+    def placed_with(refusals):
+        calls = []
+
+        def refuse(m):
+            calls.append(m)
+            return [bad] if len(calls) in refusals else []
+        placed, rep = place.place_waypoints(mission, wps, tour, frame, v, altitude_amsl_m=alt, refused=refuse)
+        assert len(calls) == 3            # refused, the backed-off candidate, the re-placed one
+        assert len(placed.items) == len(full.items) and rep.after_miss_max_m < rep.before_miss_max_m
+        return placed
+
+    # the re-placed candidate refused too: the backed-off one, changed only around the refused item
+    backed = placed_with({1, 3})
+    near = moved_from_full(backed)
+    assert near and all(abs(s - bad) <= place.BACK_OFF_REACH for s in near), (bad, near)
+    # the re-placed candidate taken: the held waypoints as backed off, others free to move again
+    again = placed_with({1})
+    held = {it.seq: (it.x, it.y) for it in backed.items if abs(it.seq - bad) <= place.BACK_OFF_REACH}
+    assert all((it.x, it.y) == held[it.seq] for it in again.items if it.seq in held)
+    assert set(moved_from_full(again)) > set(near)
 
 
 def test_placement_is_the_same_on_one_thread_and_on_several(monkeypatch):

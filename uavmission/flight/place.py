@@ -275,21 +275,25 @@ class Placement:
             out[j] = tt[k]
         return np.maximum.accumulate(out)
 
-    def solve(self, iterations: int = 8, lam: float = 1.0, progress=None):
-        """(delta per free waypoint, metres; the final runs)."""
+    def solve(self, iterations: int = 8, lam: float = 1.0, progress=None, start=None, fixed=()):
+        """(delta per free waypoint, metres; the final runs), from ``start`` (default: no move)
+        with the moves of the free waypoints ``fixed`` (indices into the free ones) held."""
         n = len(self.free)
-        delta = np.zeros(n)
+        delta = np.zeros(n) if start is None else np.array(start, float)
+        vary = np.ones(n, bool)
+        vary[np.asarray(list(fixed), int)] = False
         runs = self.run(delta)
         r, dev = self.residuals(delta, runs)
         cost = float(r @ r)
         for it in range(iterations):
-            J = self.jacobian(delta, runs)
+            J = self.jacobian(delta, runs)[:, vary]
             JTJ = J.T @ J
             g = J.T @ r
             accepted = False
             for _ in range(8):
                 A = JTJ + lam * np.diag(np.diag(JTJ) + 1e-6)
-                step = -np.linalg.solve(A, g)
+                step = np.zeros(n)
+                step[vary] = -np.linalg.solve(A, g)
                 cand = delta + step
                 runs2 = self.run(cand)
                 r2, dev2 = self.residuals(cand, runs2)
@@ -429,16 +433,24 @@ def place_waypoints(mission, waypoints, tour, frame, vehicle, *, altitude_amsl_m
             # a few moved waypoints can read as a turn tighter than the vehicle's to the
             # validator: back the moves around the refused items off rather than drop them all
             delta = delta.copy()
+            held: set[int] = set()
             for scale in BACK_OFF:
                 near = prob.free_near(bad, BACK_OFF_REACH)
+                held.update(int(j) for j in near)
                 delta[near] *= scale
                 placed = prob.mission_for(delta)
                 bad = list(refused(placed))
                 if not bad:
-                    runs = prob.run(delta)
                     break
             else:
                 continue
+            # the other waypoints re-placed around the backed-off ones (kept if it still validates)
+            again, runs = prob.solve(iterations=max(iterations // 2, 1), progress=progress, start=delta, fixed=held)
+            placed_again = prob.mission_for(again)
+            if not list(refused(placed_again)):
+                delta, placed = again, placed_again
+            else:
+                runs = prob.run(delta)
         dev1 = np.mean([r.offsets for r in runs], axis=0)
         miss, dev = float(np.abs(dev1[prob.target_station]).max()), float(np.abs(dev1).max())
         if best is None or badness(miss, dev) < badness(best[1], best[2]):
