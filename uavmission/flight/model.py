@@ -15,8 +15,8 @@ dataflash log of a flight (ATT.DesRoll -> SIM.Roll, SIM2 velocities; docs/flight
   with a 0.22 s lag (0.45 deg rms over a 180 s flight);
 * turn: the course turns at ``k g tan(phi) / V`` -- a quarter less than a coordinated
   turn; measured 0.74-0.76 in steady loiters of 70-220 m radius at 19-47 deg of bank, and
-  fitted as k = 0.77 from 45 deg of bank up, 0.07 less per unit of (1 - tan phi) below it
-  (0.747 at 34 deg): with a constant 0.76 the 30 calm and windy ``bench flight`` missions of
+  fitted as k = 0.76 from 45 deg of bank up, 0.05 less per unit of (1 - tan phi) below it
+  (0.744 at 34 deg): with a constant 0.76 the 30 calm and windy ``bench flight`` missions of
   2026-12-24 flew every steady arc 0.8 m wider than predicted at the 34 deg of ArduPlane's
   stock parameters, and 0.0-0.3 m at the 42-45 deg of plane.parm (docs/flight.md);
 * speed: the true airspeed flown is 1.027 x AIRSPEED_CRUISE x EAS2TAS (SITL's airspeed
@@ -56,9 +56,9 @@ class Airframe:
     tau_att_s: float = 0.15        #: roll angle error -> rate demand time constant
     tau_rate_s: float = 0.22       #: roll-rate response lag
     rate_max_dps: float = 110.0    #: roll-rate limit
-    k_turn: float = 0.77           #: course rate / (g tan(phi) / V) in a steady turn at 45 deg of bank
+    k_turn: float = 0.76           #: course rate / (g tan(phi) / V) in a steady turn at 45 deg of bank
     k_turn_steep: float = 0.0      #: extra per unit of tan(phi) beyond 45 deg of bank
-    k_turn_shallow: float = 0.07   #: k_turn less this per unit of (1 - tan(phi)) below 45 deg of bank
+    k_turn_shallow: float = 0.05   #: k_turn less this per unit of (1 - tan(phi)) below 45 deg of bank
     turn_wn: float = 0.0           #: rad/s; > 0: second-order course-rate response
     turn_zeta: float = 0.26
     turn_tz_s: float = 0.31
