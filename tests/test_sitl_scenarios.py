@@ -330,6 +330,18 @@ def test_ardupilot_scenario_is_planned_for_the_simulators_parameters(tmp_path):
     assert vehicle.param("WP_RADIUS") is None
 
 
+def test_scenario_missions_are_validated_for_the_aircraft_they_were_planned_for():
+    # quick_arduplane flies the simulator's plane.parm (65 deg, NAVL1_PERIOD 15) at 22 m/s: its turns
+    # are checked against that aircraft's tightest turn, max(V^2 / (g tan 65 deg), L1 / (4 zeta^2)) --
+    # the limit the waypoint placement keeps to -- not ArduPlane's 45 deg default (49.4 m); a given
+    # radius (zigzag_tight: 80 m) is the radius checked
+    v, zeta, period = 22.0, 0.75, 15.0
+    tightest = max(v * v / (9.80665 * math.tan(math.radians(65.0))), zeta * period * v / math.pi / (4 * zeta ** 2))
+    for name, radius in (("quick_arduplane", tightest), ("zigzag_tight", 80.0)):
+        pr = prepare(ROOT / "sitl_scenarios" / f"{name}.toml", placement="plain")
+        assert [vr.report.radius_m for vr in pr.variants] == [pytest.approx(radius, abs=0.01)] * 2, name
+
+
 def test_scenario_params_are_the_vehicle_it_is_flown_with():
     sc = load_scenario(ROOT / "sitl_scenarios" / "landing.toml")
     assert sc.params == {"RTL_AUTOLAND": 2.0}

@@ -81,9 +81,12 @@ class Prepared:
 
 
 def _validate(mission, scenario: Scenario | None, targets, radius_m=None, airspeed_mps=None, vehicle_params=None):
+    """Validate a scenario's mission against ``radius_m`` (the tightest turn of the vehicle it
+    was planned for), or its [vehicle] table's radius / airspeed and bank, or a mission file's
+    ``radius_m`` / ``airspeed_mps``."""
     from ..validate import validate_mission
     kw = {"vehicle_params": vehicle_params or None}
-    if scenario is not None:
+    if scenario is not None and radius_m is None:
         v = scenario.vehicle
         if "radius_m" in v:
             kw["radius_m"] = v["radius_m"]
@@ -137,7 +140,10 @@ def prepare(path: str | Path, *, naive: bool = True, radius_m: float | None = No
     seqs = target_item_seqs(pm.mission, targets.lat_deg, targets.lon_deg, str(p))
     dub = Variant("dubins", pm.mission, float(sum(leg.length for leg in _target_legs(pm.tour))),
                   tour_path(pm.tour, pm.frame), seqs)
-    dub = replace(dub, report=_validate(pm.mission, sc, targets, vehicle_params=sc.params))
+    # the turns are checked against the tightest turn of the aircraft the mission was planned
+    # for (the simulator's parameters under the scenario's own), as the placement checked them
+    rho_min = options.vehicle.min_turn_radius_m
+    dub = replace(dub, report=_validate(pm.mission, sc, targets, radius_m=rho_min, vehicle_params=sc.params))
     variants = [dub]
     if naive:
         nm = naive_mission(pm.mission, seqs, closed=bool(pm.tour.closed))
@@ -146,7 +152,7 @@ def prepare(path: str | Path, *, naive: bool = True, radius_m: float | None = No
         if pm.tour.closed:  # the naive mission closes the loop too: back to the first target
             lat, lon = np.append(lat, lat[0]), np.append(lon, lon[0])
         nv = Variant("naive", nm, straight_length_m(pm.frame, lat, lon), straight_path(lat, lon), nseqs)
-        variants.append(replace(nv, report=_validate(nm, sc, targets, vehicle_params=sc.params)))
+        variants.append(replace(nv, report=_validate(nm, sc, targets, radius_m=rho_min, vehicle_params=sc.params)))
     from ..params import mission_needs
     met = [n.sentence() for n in mission_needs(pm.mission) if n.name in sc.params and n.ok(sc.params[n.name])]
     notes = [w for w in pm.warnings if not any(w.startswith(m) for m in met)]
