@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+from pyproj import Geod
 
 from uavmission.dubins import shortest_path
 from uavmission.errors import InputError
@@ -20,6 +21,7 @@ from uavmission.vehicle import VehicleModel
 from conftest import FIXTURES
 
 FRAME = LocalFrame(47.40, 8.56)
+GEOD = Geod(ellps="WGS84")
 HOME = Home(47.397742, 8.545594, 488.0)
 PTS = np.array([[0, 0], [400, 0], [420, 420], [0, 300], [250, 620]], dtype=float)
 HEAD = np.array([0.0, math.pi / 2, math.pi, -math.pi / 2, 0.3])
@@ -45,7 +47,9 @@ def _local(items):
 
 
 def _path_items(mission, wps):
-    return [it for it in mission.items if it.command == M.MAV_CMD_NAV_WAYPOINT][-len(wps):]
+    """The sampled path's NAV_WAYPOINTs (from the first target's item on)."""
+    first = mission.meta["first_waypoint_seq"]
+    return [it for it in mission.items[first:] if it.command == M.MAV_CMD_NAV_WAYPOINT][:len(wps)]
 
 
 def test_ardupilot_skeleton():
@@ -275,7 +279,7 @@ def test_home_behind_a_u_turn_gets_a_dubins_transition(firmware):
         plain = _mission(firmware, rho=60.0, home=Home(float(hlat), float(hlon), 400.0))[2]
         assert plain.meta["transition_waypoints"] == 0
     k_tk = next(k for k, it in enumerate(m.items) if it.command == M.MAV_CMD_NAV_TAKEOFF)
-    k_first = len(m.items) - 1 - len(wps)          # the path waypoints, then RTL
+    k_first = m.meta["first_waypoint_seq"]         # the path waypoints from here on
     between = [it for it in m.items[k_tk + 1:k_first] if it.command == M.MAV_CMD_NAV_WAYPOINT]
     pts = _local(between)
     lead = pts[-1]
@@ -334,3 +338,102 @@ def test_generic_waypoints_on_the_arc_are_passed_through_as_mavlink_defines_para
     on_arc = [it for it, r in zip(path, wps.turn_radius) if r != 0]
     assert len(on_arc) > 10
     assert {(it.param2, it.param3) for it in path} == {(0.0, 0.0)}
+
+
+# --------------------------------------------------------------------------- PX4: the last target's run-out
+def _px4_switch_m(ground_speed_mps):
+    """PX4's fixed-wing waypoint completion, written out from its source and defaults: Navigator
+    (mission_block.cpp) counts a NAV_WAYPOINT reached within max(NAV_ACC_RAD, the controller's
+    switch distance) of it -- NAV_ACC_RAD 10 m (rc.fw_defaults); NPFG's switch distance
+    NPFG_SW_DST_MLT 0.32 x track-error bound, which on a straight is ground speed x NPFG_PERIOD
+    10 s x NPFG_DAMPING 0.7 (npfg DirectionalGuidance.cpp, fw_mode_manager_params.yaml)."""
+    return max(10.0, 0.32 * ground_speed_mps * 10.0 * 0.7)
+
+
+def _wrap_deg(a):
+    return (a + 180.0) % 360.0 - 180.0
+
+
+def _leg(a, b):
+    """(forward azimuth at a, the course arriving at b, distance) of the geodesic a -> b, compass."""
+    az12, az21, dist = GEOD.inv(a.y / 1e7, a.x / 1e7, b.y / 1e7, b.x / 1e7)
+    return az12 % 360.0, (az21 + 180.0) % 360.0, dist
+
+
+@pytest.mark.parametrize("end", ["rtl", "loiter", "land"])
+def test_px4_last_target_is_followed_by_a_run_out_on_its_course(end):
+    tour, wps, m = _mission("px4", home=HOME, end=end)        # rho 80 m, 22 m/s
+    first = m.meta["first_waypoint_seq"]
+    target, run_out, after = m.items[first + len(wps) - 1], m.items[first + len(wps)], m.items[first + len(wps) + 1]
+    assert (target.x, target.y) == tuple(round(v * 1e7) for v in FRAME.to_geodetic(*PTS[-1]))
+    assert run_out.command == M.MAV_CMD_NAV_WAYPOINT and run_out.z == target.z
+    az, _, dist = _leg(target, run_out)
+    # the switch distance at 22 m/s (0.32 x 22 x 10 x 0.7 = 49.28 m, above NAV_ACC_RAD) plus rho
+    want = _px4_switch_m(22.0) + 80.0
+    assert want == pytest.approx(129.28)
+    assert dist == pytest.approx(want, abs=0.05) and m.meta["run_out_m"] == pytest.approx(want)
+    # on the planned course at the target: the tour's final heading (CCW from east) as a compass course
+    course = 90.0 - math.degrees(float(tour.legs[-1].q1[2]))
+    assert abs(_wrap_deg(az - course)) < 0.05
+    if end == "rtl":
+        assert after.command == M.MAV_CMD_NAV_RETURN_TO_LAUNCH
+    elif end == "loiter":   # the orbit is entered tangentially at the run-out's end
+        assert after.command == M.MAV_CMD_NAV_LOITER_UNLIM
+        az_c, _, r = _leg(run_out, after)
+        assert r == pytest.approx(80.0, abs=0.05) and abs(abs(_wrap_deg(az_c - course)) - 90.0) < 0.05
+        assert (after.param3 > 0) == (_wrap_deg(az_c - course) > 0)   # clockwise: centre on the right
+    else:   # the landing pattern, or the Dubins path to its approach start, follows the run-out
+        assert after.command in (M.MAV_CMD_DO_LAND_START, M.MAV_CMD_NAV_WAYPOINT)
+        assert [it.command for it in m.items[-3:]] == [M.MAV_CMD_DO_LAND_START, M.MAV_CMD_NAV_LOITER_TO_ALT,
+                                                      M.MAV_CMD_NAV_LAND]
+
+
+def test_px4_run_out_length_follows_the_switch_distance():
+    from uavmission.mission import last_target_run_out_m, overhead_items
+    from uavmission.vehicle_params import ParamValue
+
+    def run_out(**kw):
+        return last_target_run_out_m(VehicleModel.from_options("px4", **kw), 30.0)
+
+    # slow: NAV_ACC_RAD (10 m) is the larger; fast or downwind: NPFG's 2.24 s of ground speed
+    assert run_out(radius_m=30.0, airspeed_mps=4.0) == pytest.approx(10.0 + 30.0)
+    assert run_out(radius_m=30.0, airspeed_mps=15.0) == pytest.approx(0.32 * 15 * 7 + 30.0)
+    assert run_out(radius_m=30.0, airspeed_mps=15.0, wind_mps=5.0) == pytest.approx(0.32 * 20 * 7 + 30.0)
+    # the aircraft's own parameters win over the defaults
+    params = {"NAV_ACC_RAD": ParamValue("NAV_ACC_RAD", 60.0, "px4.params line 3"),
+              "NPFG_PERIOD": ParamValue("NPFG_PERIOD", 20.0, "px4.params line 4")}
+    assert run_out(radius_m=30.0, airspeed_mps=15.0, params=params) == pytest.approx(0.32 * 15 * 14 + 30.0)
+    assert run_out(radius_m=30.0, airspeed_mps=4.0, params=params) == pytest.approx(60.0 + 30.0)
+    # no airspeed: the speed that turns on rho at the bank limit (50 deg): sqrt(g rho tan 50)
+    v = math.sqrt(9.80665 * 30.0 * math.tan(math.radians(50.0)))
+    assert run_out(radius_m=30.0) == pytest.approx(_px4_switch_m(v) + 30.0)
+    # the item budget counts it for PX4 only
+    opts = MissionOptions(end="rtl")
+    assert overhead_items("px4", opts) == overhead_items("generic", opts) + 1
+
+
+@pytest.mark.parametrize("firmware", ["ardupilot", "generic"])
+@pytest.mark.parametrize("end", ["rtl", "loiter", "land"])
+def test_no_run_out_outside_px4(firmware, end):
+    tour, wps, m = _mission(firmware, home=HOME, end=end)
+    first = m.meta["first_waypoint_seq"]
+    after = m.items[first + len(wps)]
+    assert "run_out_m" not in m.meta
+    if end == "rtl":
+        assert after.command == M.MAV_CMD_NAV_RETURN_TO_LAUNCH and after is m.items[-1]
+    elif end == "loiter":
+        assert after.command == M.MAV_CMD_NAV_LOITER_UNLIM and after is m.items[-1]
+    else:   # the end starts at the last target itself: the orbit lies behind it here, and the waypoints
+        # before DO_LAND_START follow the Dubins path from the target's own pose to the approach start
+        # (DO_LAND_START's position)
+        k = next(i for i, it in enumerate(m.items) if it.command == M.MAV_CMD_DO_LAND_START)
+        between = m.items[first + len(wps):k]
+        assert between and all(it.command == M.MAV_CMD_NAV_WAYPOINT for it in between)
+        a = _local([m.items[k]])[0]
+        ref = shortest_path((*PTS[-1], float(tour.legs[-1].q1[2])), (*a, m.meta["takeoff_heading_rad"]), 80.0)
+        dense = ref.sample(0.5)[:, :2]
+        assert max(float(np.min(np.hypot(*(dense - p).T))) for p in _local(between)) < 0.3
+    from uavmission.mission import overhead_items
+    # home (ArduPilot), take-off, speed, lead-in, the end: no run-out counted
+    assert overhead_items(firmware, MissionOptions(end=end, home=HOME)) == \
+        (1 if firmware == "ardupilot" else 0) + 3 + {"rtl": 1, "loiter": 1, "land": 3}[end]

@@ -99,9 +99,9 @@ def test_defaults_with_the_flights_parameters():
 def test_targets_exact_and_in_order():
     targets = _recorded_targets()
     pm = plan_mission(targets, _vehicle("px4", radius_m=60.0), MissionOptions(altitude_m=120.0), APPROX)
-    items = [it for it in pm.mission.items if it.command == M.MAV_CMD_NAV_WAYPOINT]
     w = pm.waypoints
-    path = items[-len(w):]
+    first = pm.mission.meta["first_waypoint_seq"]
+    path = [it for it in pm.mission.items[first:] if it.command == M.MAV_CMD_NAV_WAYPOINT][:len(w)]
     tgt = [path[i] for i in np.flatnonzero(w.is_target)]
     # exactly the targets, at the wire's 1e-7 degree resolution
     assert [it.x for it in tgt] == [round(v * 1e7) for v in targets.lat_deg]
@@ -181,7 +181,9 @@ def test_property_written_mission_flies_the_plan(xy, rho, firmware, tol):
     t = Targets.from_lists(np.atleast_1d(lat), np.atleast_1d(lon), source="random")
     pm = plan_mission(t, _vehicle(firmware, radius_m=rho), MissionOptions(tolerance_m=tol), APPROX)
     doc = json.loads(write_plan(pm.mission))
-    wp = [it for it in doc["mission"]["items"] if it["command"] == M.MAV_CMD_NAV_WAYPOINT][-len(pm.waypoints):]
+    # the path's waypoints: from the first target's item on (ArduPilot's home item 0 is not a plan item)
+    first = pm.mission.meta["first_waypoint_seq"] - (1 if firmware == "ardupilot" else 0)
+    wp = [it for it in doc["mission"]["items"][first:] if it["command"] == M.MAV_CMD_NAV_WAYPOINT][:len(pm.waypoints)]
     x, y = pm.frame.to_local([it["params"][4] for it in wp], [it["params"][5] for it in wp])
     poly = np.column_stack([x, y])
     dense = np.vstack([leg.sample(max(tol, 0.5))[:, :2] for leg in pm.tour.legs])
@@ -334,3 +336,67 @@ def test_lead_in_gets_the_approach_waypoints_of_the_straights():
     assert np.all(gaps[near][:-1] <= 80.0 / 3 + 0.05), gaps        # the last gap: the 15 m clearance
     assert 400.0 - along[-2] >= 15.0
     assert all(it.param2 == 80.0 for it in chain[1:-1])
+
+
+# --------------------------------------------------------------------------- PX4: the last target on a straight
+QUICK_PX4 = ([47.401, 47.401], [8.544, 8.548])          # sitl_scenarios/quick_px4.toml
+AWAY_FROM_HOME = ([47.401, 47.404], [8.5456, 8.5462])    # heading north: the landing orbit lies behind
+PX4_HOME = (47.397742, 8.545594, 488.0)
+
+
+def _px4_switch_m(ground_speed_mps):
+    """PX4 completes a fixed-wing NAV_WAYPOINT within max(NAV_ACC_RAD 10 m, NPFG_SW_DST_MLT 0.32 x
+    ground speed x NPFG_PERIOD 10 s x NPFG_DAMPING 0.7) of it (navigator mission_block.cpp, npfg
+    DirectionalGuidance.cpp, their defaults) and then follows the line to the next item."""
+    return max(10.0, 0.32 * ground_speed_mps * 10.0 * 0.7)
+
+
+@pytest.mark.parametrize("end", ["rtl", "loiter", "land"])
+@pytest.mark.parametrize("where", [QUICK_PX4, AWAY_FROM_HOME])
+def test_px4_last_target_is_passed_on_a_straight_into_its_run_out(end, where):
+    """Where PX4 completes the last target (up to the switch distance d before it, on the leg into
+    it) it starts following the line to the run-out: it is d sin(delta) off that line, delta the turn
+    at the target. The leg into the target is a straight at least d long, the turn nil (the plan's
+    end heading is left free: a heading fixed for the landing orbit ends the tour on an arc into the
+    target), and the turn to the end begins a turn radius past the target. Geodesics by pyproj."""
+    from pyproj import Geod
+
+    geod = Geod(ellps="WGS84")
+    t = Targets.from_lists(*where, source="t")
+    vehicle = _vehicle("px4", airspeed_mps=15.0)
+    pm = plan_mission(t, vehicle, MissionOptions(altitude_m=40.0, end=end, home=PX4_HOME, lead_in_m=100.0))
+    items, rho = pm.mission.items, pm.rho
+    last = pm.mission.meta["first_waypoint_seq"] + len(pm.waypoints) - 1
+    prev, target, run_out = items[last - 1], items[last], items[last + 1]
+    assert (target.x, target.y) == (round(where[0][-1] * 1e7), round(where[1][-1] * 1e7))
+    assert prev.command == target.command == run_out.command == M.MAV_CMD_NAV_WAYPOINT
+
+    def leg(a, b):
+        az12, az21, dist = geod.inv(a.y / 1e7, a.x / 1e7, b.y / 1e7, b.x / 1e7)
+        return az12, az21 + 180.0, dist
+
+    _, arriving, into = leg(prev, target)
+    leaving, _, out = leg(target, run_out)
+    d = _px4_switch_m(15.0)
+    assert d == pytest.approx(33.6)
+    delta = math.radians((leaving - arriving + 180.0) % 360.0 - 180.0)
+    assert into >= d and d * abs(math.sin(delta)) < 0.05
+    assert out == pytest.approx(d + rho, abs=0.05) and out - d >= rho - 0.05
+    assert items[last + 2].command == {"rtl": M.MAV_CMD_NAV_RETURN_TO_LAUNCH, "loiter": M.MAV_CMD_NAV_LOITER_UNLIM,
+                                       "land": items[last + 2].command}[end]
+    if end == "land":
+        assert [it.command for it in items[-3:]] == [M.MAV_CMD_DO_LAND_START, M.MAV_CMD_NAV_LOITER_TO_ALT,
+                                                    M.MAV_CMD_NAV_LAND]
+
+
+def test_ardupilot_still_ends_its_tour_heading_for_the_landing_orbit():
+    """ArduPilot's missions are as before: no run-out, and a landing whose orbit lies off the last
+    target's course gets the tour re-planned to end heading for it (turn <= 10 deg there)."""
+    from uavmission.pipeline import LAND_ENTRY_TURN_RAD, _landing_entry
+
+    t = Targets.from_lists(*AWAY_FROM_HOME, source="t")
+    pm = plan_mission(t, _vehicle("ardupilot", airspeed_mps=22.0),
+                      MissionOptions(altitude_m=100.0, end="land", home=PX4_HOME))
+    assert "run_out_m" not in pm.mission.meta
+    entry = _landing_entry(pm.mission, pm.frame, pm.waypoints)
+    assert entry is not None and entry[1] <= LAND_ENTRY_TURN_RAD

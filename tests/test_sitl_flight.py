@@ -106,6 +106,11 @@ def test_px4_quick_flight_end_to_end_from_the_command_line(tmp_path, capsys):
     assert landing["ground_speed_mps"] < 1.0 and landing["distance_to_land_point_m"] < 150.0
     dub = next(v for v in doc["variants"] if v["name"] == "dubins")
     assert dub["upload"]["verified"] and len(dub["score"]["targets"]) == 2
+    # every target flown over, the last one (before the landing pattern) too: within the scenario's
+    # max_miss_m (issue #13: T2 was missed by 6.8-8.1 m while the tour ended on an arc into it)
+    from uavmission.sitl.scenario import load_scenario
+    limit = load_scenario(SCENARIOS / "quick_px4.toml").expect.max_miss_m
+    assert max(t["miss_m"] for t in dub["score"]["targets"]) <= limit, dub["score"]["targets"]
     assert code in (0, 1) and (code == 0) == doc["ok"]
     # the simulator is gone: its instance can be taken again
     n, lock = launch._take_instance("px4", doc["sitl"]["instance"])

@@ -270,11 +270,72 @@ LEAD_POINT_CLEARANCE_M = 15.0
 
 
 def overhead_items(firmware: str, options: MissionOptions, airspeed: bool = True) -> int:
-    """Mission items besides the sampled waypoints (home, take-off, speed, lead-in, end)."""
+    """Mission items besides the sampled waypoints (home, take-off, speed, lead-in, the last
+    target's run-out, end)."""
+    from .vehicle import profile
+
     n = (1 if firmware == "ardupilot" else 0) + 1 + (1 if airspeed else 0)
     n += 0 if options.lead_in_m == 0 else 1
+    n += 1 if profile(firmware).last_target_run_out else 0
     n += {"rtl": 1, "loiter": 1, "land": 3}[options.end_for(firmware)]
     return n
+
+
+# --- PX4: where its fixed-wing navigator completes a NAV_WAYPOINT -------------------------
+#
+# Navigator (mission_block.cpp) counts a fixed-wing waypoint reached when the horizontal distance
+# to it is within the acceptance radius, or once the aircraft is past it (beyond the line through
+# it square to the leg from the previous item), and the altitude is within NAV_FW_ALT_RAD. The
+# item's own acceptance radius (param2) is used for multicopters only. The fixed-wing acceptance
+# radius is max(NAV_ACC_RAD, the controller's switch distance) where the position controller
+# reports one: PX4 releases that publish fixed_wing_lateral_guidance_status.switch_distance
+# report NPFG's, min(500 m, NPFG_SW_DST_MLT * track-error bound), the track-error bound being
+# ground speed * NPFG period * damping on a straight. PX4 02e73e3b6f (the SITL the scenarios fly)
+# reports none: its waypoints complete at NAV_ACC_RAD (measured 7.7..10.2 m before each one).
+# Once an item is complete the controller follows the line from it to the next item, so a turn
+# there starts up to that distance before it.
+
+#: PX4 fixed-wing defaults: NAV_ACC_RAD (rc.fw_defaults), NPFG_PERIOD, NPFG_DAMPING and
+#: NPFG_SW_DST_MLT (fw_mode_manager_params.yaml)
+PX4_NAV_ACC_RAD_M = 10.0
+PX4_NPFG_PERIOD_S = 10.0
+PX4_NPFG_DAMPING = 0.7
+PX4_NPFG_SW_DST_MLT = 0.32
+#: the wp_radius argument PX4's controller caps its switch distance with (m)
+PX4_NPFG_SWITCH_CAP_M = 500.0
+
+
+def px4_switch_distance_m(ground_speed_mps: float, nav_acc_rad_m: float = PX4_NAV_ACC_RAD_M,
+                          period_s: float = PX4_NPFG_PERIOD_S, damping: float = PX4_NPFG_DAMPING,
+                          multiplier: float = PX4_NPFG_SW_DST_MLT) -> float:
+    """How far before a NAV_WAYPOINT (m) PX4's fixed-wing navigator may count it reached and
+    steer for the next item: max(NAV_ACC_RAD, min(500, NPFG_SW_DST_MLT * V_ground * period *
+    damping)) -- the larger of what releases with and without the NPFG switch distance do."""
+    npfg = min(PX4_NPFG_SWITCH_CAP_M, float(multiplier) * float(ground_speed_mps) * float(period_s)
+               * float(damping))
+    return max(float(nav_acc_rad_m), npfg)
+
+
+def last_target_run_out_m(vehicle, rho_m: float) -> float:
+    """Length (m) of the straight after the last target on its course (PX4): the switch distance
+    at the fastest ground speed planned for (airspeed + wind; without an airspeed, the speed
+    that turns on rho at the bank limit) plus rho, so the last target is completed on that
+    straight and the turn to the mission's end begins at least rho past the target."""
+    from .vehicle import G
+
+    def param(name: str, default: float) -> float:
+        v = vehicle.param(name)
+        return float(v) if v is not None and math.isfinite(v) and v > 0 else default
+
+    if vehicle.airspeed_mps is not None:
+        ground_speed = float(vehicle.airspeed_mps) + float(vehicle.wind_mps)
+    else:
+        bank = vehicle.bank_deg if vehicle.bank_deg is not None else vehicle.profile.bank_deg
+        ground_speed = math.sqrt(G * float(rho_m) * math.tan(math.radians(float(bank))))
+    switch = px4_switch_distance_m(ground_speed, param("NAV_ACC_RAD", PX4_NAV_ACC_RAD_M),
+                                   param("NPFG_PERIOD", PX4_NPFG_PERIOD_S), param("NPFG_DAMPING", PX4_NPFG_DAMPING),
+                                   param("NPFG_SW_DST_MLT", PX4_NPFG_SW_DST_MLT))
+    return switch + float(rho_m)
 
 
 def _u(h: float) -> np.ndarray:
@@ -445,7 +506,9 @@ def build(waypoints, frame, vehicle, options: MissionOptions | None = None, *,
     Items (all simple items, MAVLink numbers from pymavlink): [home (ArduPilot)],
     NAV_TAKEOFF, [DO_CHANGE_SPEED], [a Dubins transition from the climb-out where a
     straight leg to the lead-in cannot be flown], [lead-in], the sampled NAV_WAYPOINTs
-    with the firmware's hints, then the end ("rtl" / "loiter" / "land").
+    with the firmware's hints, [PX4: the last target's run-out, a NAV_WAYPOINT
+    :func:`last_target_run_out_m` further on its course], then the end ("rtl" / "loiter" /
+    "land", from the run-out's end where there is one).
     """
     from .errors import InputError
 
@@ -578,6 +641,19 @@ def build(waypoints, frame, vehicle, options: MissionOptions | None = None, *,
                 add(int(act.command), frame_=MIS, params=tuple(float(v) for v in act.params))
 
     last_xy, last_h, last_alt = xy[-1], float(waypoints.heading[-1]), float(alts[-1])
+    # the straight the end's first turn may use: the last leg of the path
+    room = float(np.hypot(*(xy[-1] - xy[-2]))) if len(xy) > 1 else 0.0
+    run_out = 0.0
+    if prof.last_target_run_out:
+        # PX4 counts the last target reached up to its switch distance before it and then steers
+        # for the next item: that item is a run-out on the target's course, so the target is
+        # passed on the line through it and the turn to the end starts past it
+        run_out = last_target_run_out_m(vehicle, rho)
+        last_xy = last_xy + run_out * _u(last_h)
+        rlat, rlon = frame.to_geodetic(last_xy[0], last_xy[1])
+        add(C.MAV_CMD_NAV_WAYPOINT, float(rlat), float(rlon), last_alt,
+            params=prof.waypoint_params(0.0, rho, lookahead=look))
+        room = run_out
     if end == "rtl":
         add(C.MAV_CMD_NAV_RETURN_TO_LAUNCH, frame_=MIS)
     elif end == "loiter":
@@ -615,10 +691,9 @@ def build(waypoints, frame, vehicle, options: MissionOptions | None = None, *,
         # (the last target heading away: a closed tour, a fixed end heading), a Dubins path
         # to the approach start on its heading -- a point of the orbit, on its tangent
         t = orbit_tangent_point(centre, rho, -1.0 if cw else 1.0, last_xy, True)
-        room = float(np.hypot(*(xy[-1] - xy[-2]))) if len(xy) > 1 else 0.0
         turn = math.pi if t is None else _wrap(math.atan2(t[1] - last_xy[1], t[0] - last_xy[0]) - last_h)
-        # PX4 completes a waypoint only inside its acceptance radius (param2): the fly-by turn
-        # passes rho (sec(delta/2) - 1) from it
+        # a fly-by turn passes rho (sec(delta/2) - 1) from its waypoint: with the firmware's
+        # acceptance hint (PX4: param2 = rho) exceeded, the end flies a Dubins path instead
         acc = prof.waypoint_params(float(waypoints.turn_radius[-1]), rho, lookahead=look)[1] \
             if prof.hint == "param2_acceptance" else 0.0
         missed = acc > 0 and abs(turn) < math.pi and rho * (1.0 / math.cos(turn / 2.0) - 1.0) > acc
@@ -642,6 +717,8 @@ def build(waypoints, frame, vehicle, options: MissionOptions | None = None, *,
             "targets": int(np.count_nonzero(waypoints.is_target)), "lead_in_m": lead, "lead_in_points": lead_points,
             "transition_waypoints": int(len(transition)),
             "takeoff_heading_rad": h_tk, "end": end, "first_waypoint_seq": first_waypoint_seq}
+    if run_out:
+        info["run_out_m"] = run_out
     if prof.hint == "param2_lookahead":
         info["lookahead_m"] = prof.waypoint_params(0.0, rho, lookahead=look)[1]
     if meta:

@@ -228,9 +228,13 @@ def plan_mission(targets, vehicle: VehicleModel, mission: MissionOptions = _MISS
     tour, waypoints, built = stage(planner, mission)
     chosen = tour if tour.order is not None else None
     if mission.end_for(vehicle.firmware) == "land" and planner.end_heading is None and not closed \
-            and planner.method == "optimal":
+            and planner.method == "optimal" and not vehicle.profile.last_target_run_out:
         # the landing orbit is placed from home, after the tour: when the last target points
-        # away from it (a near U-turn into the orbit), plan the tour to end heading for it
+        # away from it (a near U-turn into the orbit), plan the tour to end heading for it.
+        # Not with a run-out after the last target (PX4): a fixed end heading makes the tour end
+        # on an arc into the last target, which PX4 flies wide (quick_px4: 8 m outside at the
+        # end of a 94 deg arc of rho 23 m), while the free end heading ends on a straight, and
+        # the turn into the orbit follows the run-out
         entry = _landing_entry(built, frame, waypoints)
         if entry is not None and entry[1] > LAND_ENTRY_TURN_RAD:
             # the same final approach (it defaults to the take-off heading, which the new tour's

@@ -79,7 +79,8 @@ class FirmwareProfile:
       NAV_WAYPOINT param3 is a pass radius -- "0 to pass through the WP, if > 0 radius to
       pass by WP" -- and every sampled waypoint lies on the planned path, so it is passed
       through; the dense sampling carries the turn), ``"param2_acceptance"`` (px4:
-      param2 acceptance radius = rho on path waypoints) or ``"param2_lookahead"``
+      param2 acceptance radius = rho on path waypoints; PX4 reads it for multicopters only, a
+      fixed wing completes its waypoints at NAV_ACC_RAD or the switch distance) or ``"param2_lookahead"``
       (ardupilot: param3 = 0 because Plane reads it as pass-by distance; param2 =
       min(rho, L1 distance) in whole metres, capped at 255, which makes Plane
       steer at a point about that far ahead on the path).
@@ -101,6 +102,11 @@ class FirmwareProfile:
     #: reached and runs the DO_ items after it -- at its finish line, i.e. at the target, not
     #: one look-ahead before it); None: the path waypoints' hint
     target_acceptance_m: float | None = None
+    #: a straight run-out after the last target (PX4): its fixed-wing navigator completes a
+    #: waypoint up to its acceptance radius before it (param2 is read for multicopters only) and
+    #: then steers for the next item, so the last target gets a next item on its own course
+    #: (:func:`uavmission.mission.last_target_run_out_m`)
+    last_target_run_out: bool = False
     params: dict = field(default_factory=dict, compare=False)
     description: str = ""
 
@@ -150,7 +156,7 @@ PROFILES: dict[str, FirmwareProfile] = {
     # so no L1 limit; dataman holds 2000 items on NuttX boards.
     "px4": FirmwareProfile(
         name="px4", max_items=2000, bank_deg=50.0, l1_period_s=None, l1_damping=None,
-        margin=1.2, hint="param2_acceptance",
+        margin=1.2, hint="param2_acceptance", last_target_run_out=True,
         params={"bank": "FW_R_LIM", "loiter_radius": "NAV_LOITER_RAD",
                 "airspeed": "FW_AIRSPD_TRIM"},
         description="PX4: no home item; param2 acceptance radius = rho on path waypoints"),
