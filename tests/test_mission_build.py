@@ -55,9 +55,11 @@ def _path_items(mission, wps):
 def test_ardupilot_skeleton():
     tour, wps, m = _mission("ardupilot", home=HOME)
     cmds = [it.command for it in m.items]
-    assert cmds[:4] == [M.MAV_CMD_NAV_WAYPOINT, M.MAV_CMD_NAV_TAKEOFF, M.MAV_CMD_DO_CHANGE_SPEED,
-                        M.MAV_CMD_NAV_WAYPOINT]
-    assert cmds[4:-1] == [M.MAV_CMD_NAV_WAYPOINT] * len(wps)
+    ntr = m.meta["transition_waypoints"]     # the climb-out's turn onto the lead-in, as arcs
+    assert ntr > 0
+    assert cmds[:3] == [M.MAV_CMD_NAV_WAYPOINT, M.MAV_CMD_NAV_TAKEOFF, M.MAV_CMD_DO_CHANGE_SPEED]
+    assert cmds[3:4 + ntr] == [M.MAV_CMD_NAV_WAYPOINT] * (ntr + 1)
+    assert cmds[4 + ntr:-1] == [M.MAV_CMD_NAV_WAYPOINT] * len(wps)
     assert cmds[-1] == M.MAV_CMD_NAV_RETURN_TO_LAUNCH
     assert [it.seq for it in m.items] == list(range(len(m.items)))
     home = m.items[0]
@@ -72,9 +74,34 @@ def test_ardupilot_skeleton():
     assert m.items[2].params[:3] == (0.0, 22.0, -1.0)
     assert m.cruise_speed_mps == 22.0 and m.home == HOME and m.firmware == "ardupilot"
     # lead-in: 5 rho = 400 m before the first target on its heading (east here)
-    lead = _local([m.items[3]])[0]
+    lead = _local([m.items[3 + ntr]])[0]
     np.testing.assert_allclose(lead, PTS[0] - [400.0, 0.0], atol=0.02)
-    assert m.items[3].params == (0.0, 0.0, 0.0, 0.0)
+    assert m.items[3 + ntr].param1 == 0.0 and m.items[3 + ntr].param3 == 0.0
+
+
+def test_ardupilot_climb_out_turn_is_arcs_no_tighter_than_rho():
+    # with a home ArduPlane's climb-out (60 m at 15 deg: 224 m on the take-off heading from home)
+    # is joined to the lead-in start by waypoints on arcs of rho, never one corner it would fly on
+    # its own: every three consecutive points, the climb's end and the lead-in start included,
+    # lie on a circle of at least rho, and the last chord meets the lead-in within the arc step
+    rho = 80.0
+    for heading in (None, 200.0):
+        opts = dict(home=HOME) if heading is None else dict(home=HOME, takeoff_heading_rad=math.radians(heading))
+        tour, wps, m = _mission("ardupilot", rho=rho, **opts)
+        ntr = m.meta["transition_waypoints"]
+        h_tk = m.meta["takeoff_heading_rad"]
+        hx, hy = FRAME.to_local(HOME.lat_deg, HOME.lon_deg)
+        climb = 60.0 / math.tan(math.radians(15.0))
+        c = np.array([hx, hy]) + climb * np.array([math.cos(h_tk), math.sin(h_tk)])
+        pts = np.vstack([c, _local(m.items[3:4 + ntr])])
+        assert ntr > 0 and np.hypot(*(pts[-1] - (PTS[0] - [400.0, 0.0]))) < 0.05
+        a, b, q = pts[:-2], pts[1:-1], pts[2:]
+        ab, bq, aq = (np.hypot(*(u - v).T) for u, v in ((a, b), (b, q), (a, q)))
+        area2 = np.abs((b - a)[:, 0] * (q - a)[:, 1] - (b - a)[:, 1] * (q - a)[:, 0])
+        circum = ab * bq * aq / np.maximum(2 * area2, 1e-9)
+        assert circum.min() >= 0.99 * rho, (heading, circum.min())
+        last = pts[-1] - pts[-2]
+        assert abs(math.atan2(last[1], last[0])) <= math.radians(10.0), heading   # lead-in heads east
 
 
 @pytest.mark.parametrize("firmware", ["ardupilot", "px4", "generic"])
@@ -271,13 +298,12 @@ def test_home_behind_a_u_turn_gets_a_dubins_transition(firmware):
     # lead-in follow the shortest Dubins path from the climb-out pose to the lead-in pose.
     home_xy = np.array([1500.0, 30.0])
     hlat, hlon = FRAME.to_geodetic(*home_xy)
-    # ArduPlane climbs out on its launch heading: the transition needs it given (here west)
+    # ArduPlane climbs out on its launch heading (here given: west); without a home it gets none
     tk = {"takeoff_heading_rad": math.pi} if firmware == "ardupilot" else {}
     tour, wps, m = _mission(firmware, rho=60.0, home=Home(float(hlat), float(hlon), 400.0), end="rtl", **tk)
     assert m.meta["transition_waypoints"] > 0
-    if firmware == "ardupilot":  # without it, the mission is as before: no transition
-        plain = _mission(firmware, rho=60.0, home=Home(float(hlat), float(hlon), 400.0))[2]
-        assert plain.meta["transition_waypoints"] == 0
+    if firmware == "ardupilot":
+        assert _mission(firmware, rho=60.0)[2].meta["transition_waypoints"] == 0
     k_tk = next(k for k, it in enumerate(m.items) if it.command == M.MAV_CMD_NAV_TAKEOFF)
     k_first = m.meta["first_waypoint_seq"]         # the path waypoints from here on
     between = [it for it in m.items[k_tk + 1:k_first] if it.command == M.MAV_CMD_NAV_WAYPOINT]

@@ -504,8 +504,8 @@ def build(waypoints, frame, vehicle, options: MissionOptions | None = None, *,
     waypoint's param2 is ``ACTION_ACCEPTANCE_M``, so it is reached at the waypoint).
 
     Items (all simple items, MAVLink numbers from pymavlink): [home (ArduPilot)],
-    NAV_TAKEOFF, [DO_CHANGE_SPEED], [a Dubins transition from the climb-out where a
-    straight leg to the lead-in cannot be flown], [lead-in], the sampled NAV_WAYPOINTs
+    NAV_TAKEOFF, [DO_CHANGE_SPEED], [a Dubins transition from the climb-out: ArduPilot
+    with a home always, others where a straight leg to the lead-in cannot be flown], [lead-in], the sampled NAV_WAYPOINTs
     with the firmware's hints, [PX4: the last target's run-out, a NAV_WAYPOINT
     :func:`last_target_run_out_m` further on its course], then the end ("rtl" / "loiter" /
     "land", from the run-out's end where there is one).
@@ -588,15 +588,23 @@ def build(waypoints, frame, vehicle, options: MissionOptions | None = None, *,
 
     # ArduPilot's look-ahead: min(rho, L1) for the vehicle's radius (rho of these waypoints)
     look = min(rho, vehicle.l1_distance_m) if vehicle.l1_distance_m is not None else rho
-    # from the climb-out to the lead-in start: a Dubins transition where a straight leg would
-    # need a turn that does not fit. PX4/generic fly to NAV_TAKEOFF's position (placed from the
-    # home, given or the default); ArduPlane climbs on its launch heading from its own home, so
-    # only a given home and --takeoff-heading say where its climb ends
+    # from the climb-out to the lead-in start: a Dubins transition (PX4/generic: where a
+    # straight leg would need a turn that does not fit; they fly to NAV_TAKEOFF's position,
+    # placed from the home, given or the default). ArduPlane climbs on its launch heading from
+    # its own home: with a given home, from the climb's end on the take-off heading
     from .sample import arc_step_rad
     cap = math.radians(prof.max_arc_step_deg) if prof.max_arc_step_deg else None
     step = waypoints.step_rad or arc_step_rad(rho, waypoints.tolerance_m, cap)  # arcs of transitions
     transition = np.zeros((0, 4))
-    if fw != "ardupilot" or (opts.home is not None and opts.takeoff_heading_rad is not None):
+    if fw == "ardupilot" and opts.home is not None:
+        # ArduPlane flies a fly-by corner on its own, tighter than rho at up to its bank limit
+        # (quick_arduplane: a 131 deg corner at the lead-in start flown at 57 deg of bank, 6.6 m
+        # off at the first target 200 m on), so the turn from the climb-out (on the take-off
+        # heading, given or the one chosen above: the mission's launch heading) onto the lead-in
+        # is flown as the shortest Dubins path, its arcs sampled like the tour's
+        c = np.array([hx, hy]) + climb * _u(h_tk)
+        transition = dubins_waypoints((c[0], c[1], h_tk), (first_xy[0], first_xy[1], h0), rho, step)
+    elif fw != "ardupilot":
         after = lead if lead > 0 else (float(np.hypot(*(xy[1] - xy[0]))) if len(xy) > 1 else rho)
         transition = climb_out_transition(np.array([hx, hy]), h_tk, climb, first_xy, h0, rho, after, step)
     for x_, y_, _, r_ in transition:
