@@ -222,16 +222,20 @@ def test_denied_for_too_long_says_so_in_one_line():
     assert "\n" not in str(exc.value) and not exc.value.items_requested
 
 
-def test_denied_after_the_first_request_is_final():
+def test_denied_after_the_first_request_does_not_end_the_upload():
+    """ArduPilot answers a MISSION_REQUEST_LIST that reaches it while it receives with DENIED (a
+    settling download of ours sent after an attempt timed out; tests/test_link_sitl.py provokes it
+    on ArduPlane SITL): once the vehicle asks us for items that DENIED is not this transfer's."""
     up, _ = transfers()
     script = recorded()
+    upload_end = next(i for i, m in enumerate(script) if m.get_type() == "MISSION_ACK") + 1
     first_request = next(i for i, m in enumerate(script) if m.get_type() == "MISSION_REQUEST")
     denied = vehicle_msg(mavlink.MAVLink_mission_ack_message(255, 190, mavlink.MAV_MISSION_DENIED, 0))
-    vehicle = ReplayVehicle(script[:first_request + 1] + [denied] * 50)
+    vehicle = ReplayVehicle(script[:first_request + 1] + [denied] + script[first_request + 1:upload_end])
     client = MissionClient(vehicle, 1, 1, TransferOptions(ready_timeout_s=10), firmware="ardupilot")
-    with pytest.raises(MissionResultError, match="MAV_MISSION_DENIED") as exc:
-        client.upload(up.items)
-    assert "retrying" not in str(exc.value) and vehicle.t < 1.0
+    rep = client.upload(up.items)
+    assert vehicle.finished and rep.attempts == 1
+    assert any("MAV_MISSION_DENIED after the vehicle asked for items" in note for note in rep.notes), rep.notes
 
 
 # INVALID_SEQUENCE (ArduPilot's answer to an item it did not ask for) and OPERATION_CANCELLED (the end

@@ -273,6 +273,29 @@ def test_upload_denied_for_longer_than_the_ready_timeout_fails_in_one_line(ap, t
 
 
 @pytest.mark.arduplane
+def test_denied_to_our_own_download_request_mid_upload_does_not_end_it(ap):
+    """A MISSION_REQUEST_LIST of ours reaching ArduPlane while it receives our upload (what a
+    settling download after a timed-out attempt does) is answered DENIED; the upload goes on to
+    the vehicle's ACCEPTED in the same attempt, and the vehicle holds the list (read by MAVSDK)."""
+    ap.set_faults(0.0)
+    ours = trial_items(12, 16)
+    with Link(ap.url) as link:
+        ts, tc = link.wait_vehicle(30)
+        sent = []
+
+        def request_list_once(phase, done, total):
+            if phase == "upload" and not sent:
+                sent.append(done)
+                link.send(mavlink.MAVLink_mission_request_list_message(ts, tc, MISSION))
+
+        client = MissionClient(link, ts, tc, TransferOptions(), firmware="ardupilot", progress=request_list_once)
+        report = client.upload(ours)
+    assert sent == [0] and report.attempts == 1, report.notes
+    assert any("MAV_MISSION_DENIED after the vehicle asked for items" in n for n in report.notes), report.notes
+    assert compare_items(ours, ap.truth(), "ardupilot") == []
+
+
+@pytest.mark.arduplane
 @pytest.mark.stress
 @pytest.mark.parametrize("n_full,n_small,loss", [(650, 150, 0.2), (200, 100, 0.3)], ids=["650@20%", "200@30%"])
 def test_lossy_upload_and_verify_on_arduplane(ap, n_full, n_small, loss):

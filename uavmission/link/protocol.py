@@ -34,7 +34,16 @@ docs/firmware.md, measured on ArduPlane and PX4 SITL):
   are supported"), ArduPilot receiving another system's upload says DENIED
   (until it gives that one up, 8 s without an item). NO_SPACE with "Only N
   items are supported", N > 0, is the vehicle's capacity and is reported at
-  once; DENIED after the first request is final.
+  once. DENIED once the vehicle asks us for items is not this transfer's answer
+  (the vehicle took our COUNT, and items come from the system that sent it): it
+  answers a download request of ours sent while the vehicle was still receiving
+  (a settling download after an attempt that timed out), so it is ignored and
+  named if the attempt fails.
+* Messages that waited on the link before a transfer (a ground station busy
+  planning for a minute leaves a backlog of telemetry behind which the
+  vehicle's answers queue) are read and dropped first, for up to
+  ``DRAIN_MAX_S``: the transfer's timers then measure the vehicle, not the
+  backlog.
 * Any other MAV_MISSION_RESULT is a :class:`MissionResultError` naming it.
 * Ctrl-C sends MISSION_ACK OPERATION_CANCELLED before the interrupt goes on.
 
@@ -56,6 +65,8 @@ from ..mission import FENCE, MISSION, RALLY, Mission, MissionItem
 from .compare import compare_items, matching_prefix
 
 MISSION_TYPE_NAMES = {MISSION: "mission", FENCE: "fence", RALLY: "rally"}
+#: longest a transfer spends reading messages that waited on the link before it (s)
+DRAIN_MAX_S = 3.0
 ALL_TYPES = mavlink.MAV_MISSION_TYPE_ALL
 
 #: what each MAV_MISSION_RESULT means to a user (names come from pymavlink)
@@ -359,6 +370,19 @@ class MissionClient:
                 self._note_status(msg)
                 self._serve_request(msg)
 
+    def drain(self, max_s: float = DRAIN_MAX_S) -> int:
+        """Read and drop what waits on the link (status texts are kept), for up to ``max_s``;
+        the number of messages read. Called before each transfer."""
+        deadline = self.link.clock() + max_s
+        n = 0
+        while self.link.clock() < deadline:
+            msg = self.link.recv(0.0)
+            if msg is None:
+                break
+            n += 1
+            self._note_status(msg)
+        return n
+
     def _cancel(self, mission_type: int) -> None:
         ack = mavlink.MAVLink_mission_ack_message(self.ts, self.tc, mavlink.MAV_MISSION_OPERATION_CANCELLED,
                                                   mission_type)
@@ -381,6 +405,7 @@ class MissionClient:
         msgs = [it.to_message(self.ts, self.tc) for it in items]
         report = TransferReport("upload", mission_type, len(items))
         t0 = self.link.clock()
+        self.drain()
         self._serving[mission_type] = msgs
         firmware = self.vehicle_firmware
         try:
@@ -487,8 +512,13 @@ class MissionClient:
                 report.items_sent += 1
             highest_sent = max(highest_sent, end - 1)
 
+        stale_denied = False  # a DENIED came after the vehicle asked for items (not this transfer's answer)
+
         def said() -> str:
-            return f' (vehicle says: "{self.statustext[-1]}")' if self.statustext else ""
+            text = f' (vehicle says: "{self.statustext[-1]}")' if self.statustext else ""
+            if stale_denied:
+                text += "; it also answered MAV_MISSION_DENIED, taken as a late answer to a download request"
+            return text
 
         while True:
             now = self.link.clock()
@@ -522,6 +552,14 @@ class MissionClient:
                         # else: an earlier transfer's answer
                     elif r == mavlink.MAV_MISSION_INVALID_SEQUENCE:
                         pass  # ArduPilot's answer to an item it did not ask for (a copy); it asks again
+                    elif r == mavlink.MAV_MISSION_DENIED and last_req >= 0:
+                        # the vehicle asks us for items, so it took our COUNT: this DENIED answers a
+                        # download request of ours that came while it was receiving (ArduPilot denies
+                        # MISSION_REQUEST_LIST then), e.g. the settling download of a timed-out attempt
+                        if not stale_denied:
+                            stale_denied = True
+                            report.notes.append(f"attempt {report.attempts}: MAV_MISSION_DENIED after the vehicle "
+                                                f"asked for items (a late answer to a download request); ignored")
                     elif r in _NOT_READY and last_req < 0 and n > 0:
                         # the vehicle cannot take a mission yet: ArduPlane right after boot (NO_SPACE,
                         # "Only 0 items are supported"), or ArduPilot receiving another system's or
@@ -611,6 +649,8 @@ class MissionClient:
         last = None
         if attempts is None:
             attempts = 1 if _settling else self.opt.attempts
+        if not _settling:
+            self.drain()
         keep: dict = {}
         try:
             for _ in range(attempts):
@@ -823,6 +863,7 @@ class MissionClient:
         ArduPilot answers MAV_MISSION_TYPE_ALL with UNSUPPORTED (measured on ArduPlane SITL: it
         clears one list per MISSION_CLEAR_ALL), so "all" is then cleared list by list.
         """
+        self.drain()
         if mission_type != ALL_TYPES:
             return self._clear_one(mission_type)
         try:
