@@ -294,3 +294,31 @@ def test_plot_without_matplotlib_is_one_line_naming_the_extra(capsys, tmp_path, 
     assert code == 2 and err.count("\n") == 1
     assert "--plot needs matplotlib" in err and "uavmission[plot]" in err
     assert not out.exists()
+
+
+@pytest.mark.parametrize("given", [None, 250.0], ids=["chosen", "given"])
+def test_plan_says_the_take_off_heading_it_planned_for(capsys, tmp_path, targets, given):
+    """The climb-out heading the mission is planned for, in compass degrees at home: PX4's
+    NAV_TAKEOFF is at the climb's end on it, so pyproj's azimuth from home to that item is it."""
+    from pyproj import Geod
+
+    home = (47.397742, 8.545594)
+    plan = tmp_path / "p.plan"
+    extra = [] if given is None else ["--takeoff-heading", given]
+    code, out, err = run(capsys, "plan", targets, "-o", plan, "--airspeed", 18, "--firmware", "px4",
+                         "--home", "47.397742,8.545594,488", "--json", *extra, *FAST)
+    assert code == 0, err
+    s = json.loads(out)
+    takeoff = json.loads(plan.read_text())["mission"]["items"][0]
+    assert takeoff["command"] == M.MAV_CMD_NAV_TAKEOFF
+    az, _, dist = Geod(ellps="WGS84").inv(home[1], home[0], takeoff["params"][5], takeoff["params"][4])
+    assert dist > 50
+    assert abs((s["takeoff_heading_deg"] - az + 180) % 360 - 180) < 0.05, (s["takeoff_heading_deg"], az)
+    assert s["takeoff_heading_given"] is (given is not None)
+    if given is not None:
+        assert s["takeoff_heading_deg"] == pytest.approx(given, abs=1e-6)
+    code, out, err = run(capsys, "plan", targets, "-o", plan, "--airspeed", 18, "--firmware", "px4",
+                         "--home", "47.397742,8.545594,488", *extra, *FAST)
+    line = next(x for x in out.splitlines() if x.startswith("take-off:"))
+    assert f"climb-out on {s['takeoff_heading_deg']:.0f} deg" in line
+    assert ("as given" in line) is (given is not None) and ("--takeoff-heading" in line) is (given is None)

@@ -400,3 +400,25 @@ def test_ardupilot_still_ends_its_tour_heading_for_the_landing_orbit():
     assert "run_out_m" not in pm.mission.meta
     entry = _landing_entry(pm.mission, pm.frame, pm.waypoints)
     assert entry is not None and entry[1] <= LAND_ENTRY_TURN_RAD
+
+
+def test_a_placed_mission_fits_max_items_with_its_lead_in_waypoints():
+    """The waypoints on the lead-in (and the climb-out's turn onto it) are not in the overhead's
+    count: they come out of the sampling's budget until the mission fits (195 items came out as 198
+    when only the nominal budget was cut once), and no path waypoint is within 15 m of a target."""
+    targets = _recorded_targets()
+    limit = 195
+    pm = plan_mission(targets, _vehicle(airspeed_mps=22.0), MissionOptions(max_items=limit), APPROX)
+    items = pm.mission.items
+    assert len(items) <= limit and pm.mission.meta["placement"]["used"]
+    assert pm.mission.meta["lead_in_points"] > 0
+    from pyproj import Geod
+    geod = Geod(ellps="WGS84")
+    tlat, tlon = np.asarray(targets.lat_deg), np.asarray(targets.lon_deg)
+    first = pm.mission.meta["first_waypoint_seq"]
+    for it in items[first:]:
+        if it.command != M.MAV_CMD_NAV_WAYPOINT:
+            continue
+        lat, lon = it.x / 1e7, it.y / 1e7
+        _, _, d = geod.inv(np.full(len(tlat), lon), np.full(len(tlat), lat), tlon, tlat)
+        assert d.min() < 0.05 or d.min() >= 15.0 - 0.05, (it.seq, d.min())

@@ -257,3 +257,101 @@ def test_approach_waypoints_shrink_to_fit_a_budget_between():
 def test_bad_approach_distance(bad):
     with pytest.raises(InputError, match="approach distance"):
         sample_tour(_tour(*ZIGZAG, rho=80.0), approach_m=bad)
+
+
+def test_approach_stations_with_a_reach_per_end():
+    from uavmission.sample import approach_stations
+    # rho 90: at most 30 m apart; 60 m from the start only, from the end only, both unequal
+    assert approach_stations(300.0, 60.0, 90.0, 0.0) == pytest.approx([30.0, 60.0])
+    assert approach_stations(300.0, 0.0, 90.0, 60.0) == pytest.approx([240.0, 270.0])
+    assert approach_stations(300.0, 60.0, 90.0, 30.0) == pytest.approx([30.0, 60.0, 270.0])
+    # the one reach as before: both ends alike
+    assert approach_stations(300.0, 60.0, 90.0) == pytest.approx([30.0, 60.0, 240.0, 270.0])
+    # a straight within the reaches together is split evenly (ceil(50 / 30) = 2 parts)
+    assert approach_stations(50.0, 60.0, 90.0, 0.0) == pytest.approx([25.0])
+    assert approach_stations(100.0, 60.0, 90.0, 45.0) == pytest.approx([25.0, 50.0, 75.0])
+    assert approach_stations(300.0, 0.0, 90.0, 0.0) == []
+
+
+def _heading_change(tour, step=0.25):
+    """Total |heading change| along the tour, from dense samples (rad)."""
+    total = 0.0
+    for leg in tour.legs:
+        xy = leg.sample(step)[:, :2]
+        d = np.diff(xy, axis=0)
+        h = np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
+        total += float(np.abs(np.diff(h)).sum())
+    hs = [leg.q0[2] for leg in tour.legs] + [tour.legs[-1].q1[2]]
+    return total, hs
+
+
+def test_straight_turns_add_up_to_the_path_s_turning():
+    from uavmission.sample import straight_turns
+    tour = _tour(*ZIGZAG, rho=80.0)
+    turns = straight_turns(tour)
+    n_straights = sum(1 for leg in tour.legs for seg in leg.segments if seg.kind == "S" and seg.length_m > 1e-6)
+    assert len(turns) == n_straights > 0
+    # the turn after a straight is the turn before the next one
+    for (_, after), (before, _) in zip(turns[:-1], turns[1:]):
+        assert after == pytest.approx(before)
+    # every arc is counted once: before the first straight, then after each
+    total, _ = _heading_change(tour)
+    counted = turns[0][0] + sum(after for _, after in turns)
+    assert counted == pytest.approx(total, rel=2e-3, abs=2e-3)
+
+
+def _row_and_u_turn():
+    """Six targets on an eastward row with gentle S-curves between them, a U-turn 500 m north, and
+    three targets back west (rho 80 m); the U-turn is leg 5."""
+    pts = [[0, 0], [400, 30], [800, 0], [1200, 30], [1600, 0], [2000, 30], [2000, 530], [1600, 500], [1200, 530]]
+    hs = [0.0] * 6 + [math.pi] * 3
+    return _tour(pts, hs, rho=80.0)
+
+
+def test_a_tight_budget_gives_the_approach_waypoints_to_the_sharpest_turn():
+    tour = _row_and_u_turn()
+    approach = 120.0
+    plain = sample_tour(tour)
+    budget = len(plain) + 10     # fewer than one waypoint at each of the route's straight ends
+    w = sample_tour(tour, max_items=budget, approach_m=approach)
+    assert len(plain) < len(w) <= budget
+    assert any("sharpest" in m for m in w.warnings), w.warnings
+    plain_set = {tuple(np.round(p, 9)) for p in plain.xy}
+    added = np.array([p for p in w.xy if tuple(np.round(p, 9)) not in plain_set])
+    assert len(added)
+    # each on the U-turn's leg (its middle straight) or on the straight before / after it, within
+    # the approach reach of that straight's end (+ the 6.1 m S-curve arc to the U-turn's target)
+    u_turn = tour.legs[5].sample(0.5)[:, :2]
+    on_leg = _polyline_dist(added, u_turn) < 1e-6
+    assert on_leg.any() and not on_leg.all()
+    ends = np.array([u_turn[0], u_turn[-1]])
+    d_end = np.min(np.hypot(added[:, None, 0] - ends[None, :, 0], added[:, None, 1] - ends[None, :, 1]), axis=1)
+    assert np.all(d_end[~on_leg] <= approach + 6.2), d_end[~on_leg]
+    dense = np.vstack([leg.sample(0.25)[:, :2] for leg in tour.legs])
+    assert _polyline_dist(dense, w.xy).max() <= w.max_deviation_m + 1e-6
+
+
+def test_clearing_the_targets_drops_exactly_the_waypoints_near_them():
+    tour = _tour(*ZIGZAG, rho=80.0)
+    clear = 15.0
+    plain = sample_tour(tour, tolerance_m=0.3)
+    w = sample_tour(tour, tolerance_m=0.3, clear_of_targets_m=clear)
+    tgt = plain.xy[plain.is_target]
+    d = np.min(np.hypot(plain.x[:, None] - tgt[None, :, 0], plain.y[:, None] - tgt[None, :, 1]), axis=1)
+    expect = plain.xy[plain.is_target | (d >= clear)]
+    np.testing.assert_array_equal(w.xy, expect)
+    assert len(w) < len(plain)
+    # the chords across the dropped ones are in the reported deviation, which is honest
+    dense = np.vstack([leg.sample(0.25)[:, :2] for leg in tour.legs])
+    worst = _polyline_dist(dense, w.xy).max()
+    assert plain.max_deviation_m < worst <= w.max_deviation_m + 1e-6
+    assert w.max_deviation_m <= worst + 0.05
+
+
+def test_the_budget_counts_the_waypoints_left_after_clearing():
+    tour = _tour(*ZIGZAG, rho=80.0)
+    full = sample_tour(tour, tolerance_m=0.3, approach_m=120.0, clear_of_targets_m=15.0)
+    w = sample_tour(tour, tolerance_m=0.3, max_items=len(full), approach_m=120.0, clear_of_targets_m=15.0)
+    unclear = sample_tour(tour, tolerance_m=0.3, approach_m=120.0)
+    assert len(unclear) > len(full) == len(w) and not w.warnings
+    np.testing.assert_array_equal(w.xy, full.xy)

@@ -724,7 +724,8 @@ def build(waypoints, frame, vehicle, options: MissionOptions | None = None, *,
     info = {"rho_m": rho, "firmware": fw, "waypoints": len(waypoints),
             "targets": int(np.count_nonzero(waypoints.is_target)), "lead_in_m": lead, "lead_in_points": lead_points,
             "transition_waypoints": int(len(transition)),
-            "takeoff_heading_rad": h_tk, "end": end, "first_waypoint_seq": first_waypoint_seq}
+            "takeoff_heading_rad": h_tk, "takeoff_heading_given": opts.takeoff_heading_rad is not None,
+            "end": end, "first_waypoint_seq": first_waypoint_seq}
     if run_out:
         info["run_out_m"] = run_out
     if prof.hint == "param2_lookahead":

@@ -69,8 +69,19 @@ class PlannedMission:
             "vehicle": self.vehicle.summary(), "warnings": list(self.warnings),
             "stopped": t.stats.get("stopped"), "rounds": t.stats.get("iterations"),
             "placement": self.mission.meta.get("placement"),
+            **self._takeoff_summary(),
             **self._order_summary(),
         }
+
+    def _takeoff_summary(self) -> dict:
+        """The climb-out heading (compass degrees at home) when the mission takes off from a home."""
+        meta, home = self.mission.meta, self.mission.home
+        h = meta.get("takeoff_heading_rad")
+        if h is None or home is None:
+            return {}
+        hx, hy = self.frame.to_local(home.lat_deg, home.lon_deg)
+        deg = float(np.atleast_1d(self.frame.compass_from_heading(h, float(hx), float(hy)))[0])
+        return {"takeoff_heading_deg": deg, "takeoff_heading_given": bool(meta.get("takeoff_heading_given"))}
 
     def _order_summary(self) -> dict:
         t = self.tour
@@ -218,11 +229,14 @@ def plan_mission(targets, vehicle: VehicleModel, mission: MissionOptions = _MISS
             raise PlanningError(f"{targets.source}: the {tour.method} planner returned a tour of "
                                 f"{tour.length:g} m, shorter than the {chord:.1f} m of straight lines "
                                 f"through the targets (turn radius {rho:g} m); not writing it")
+        placing = places_for_flight(vehicle, options)
+        if placing:
+            from .flight.place import NEAR_TARGET_M
         waypoints, built = mission_from_tour(tour, frame, vehicle, options,
                                              target_alt_m=alt if order is None else alt[list(order)],
                                              meta={"source": targets.source},
-                                             approach_m=PLACEMENT_APPROACH_RHO * rho if places_for_flight(
-                                                 vehicle, options) else 0.0)
+                                             approach_m=PLACEMENT_APPROACH_RHO * rho if placing else 0.0,
+                                             clear_of_targets_m=NEAR_TARGET_M if placing else 0.0)
         return tour, waypoints, built
 
     tour, waypoints, built = stage(planner, mission)
@@ -358,7 +372,8 @@ def _actions_note(n_actions: int) -> str:
 
 def mission_from_tour(tour, frame, vehicle: VehicleModel, mission_options: MissionOptions = _MISSION,
                       target_alt_m=None, meta: dict | None = None, *,
-                      actions: dict | None = None, approach_m: float = 0.0) -> tuple[Waypoints, Mission]:
+                      actions: dict | None = None, approach_m: float = 0.0,
+                      clear_of_targets_m: float = 0.0) -> tuple[Waypoints, Mission]:
     """Sample ``tour`` into waypoints and build the mission around them.
 
     tour: a :class:`uavmission.plan.Tour` in ``frame`` (a :class:`uavmission.geo.LocalFrame`),
@@ -374,6 +389,9 @@ def mission_from_tour(tour, frame, vehicle: VehicleModel, mission_options: Missi
     approach_m: waypoints also on every straight within this distance (m) of a turn
         (:func:`uavmission.sample.approach_stations`); :func:`plan_mission` asks for
         ``PLACEMENT_APPROACH_RHO`` turn radii when it places the waypoints for the flight model.
+    clear_of_targets_m: no path waypoints this close to a target (m;
+        :func:`uavmission.sample.sample_tour`): :func:`plan_mission` asks for the placement's
+        ``NEAR_TARGET_M``, so that the item budget is spent on waypoints the placed mission keeps.
 
     Returns ``(waypoints, mission)``.
     """
@@ -385,24 +403,33 @@ def mission_from_tour(tour, frame, vehicle: VehicleModel, mission_options: Missi
     budget = limit - over
     step_cap = math.radians(prof.max_arc_step_deg) if prof.max_arc_step_deg else None
     tol = mission_options.tolerance_m
-    waypoints = sample_tour(tour, tolerance_m=tol, max_items=budget, max_step_rad=step_cap, approach_m=approach_m)
+    waypoints = sample_tour(tour, tolerance_m=tol, max_items=budget, max_step_rad=step_cap, approach_m=approach_m,
+                            clear_of_targets_m=clear_of_targets_m)
     meta = {"method": tour.method, "length_m": tour.length, "lower_bound_m": tour.lower_bound,
             "gap": tour.gap, "tolerance_m": float(tol), "max_deviation_m": waypoints.max_deviation_m,
             **meta}
     built = build(waypoints, frame, vehicle, mission_options, target_alt_m=target_alt_m, meta=meta,
                   actions=actions)
-    extra = len(built.items) - limit  # a climb-out transition (mission.climb_out_transition)
-    if extra > 0:
-        if budget - extra < min_waypoints(tour):
+    # items beyond the overhead's count -- the climb-out transition (mission.climb_out_transition),
+    # the lead-in's approach waypoints -- come out of the waypoints' budget until the mission fits
+    # (each sampling may use less than its budget, so the cut is from what it used)
+    for _ in range(8):
+        extra = len(built.items) - limit
+        if extra <= 0:
+            break
+        cut = len(waypoints) - extra
+        if cut < min_waypoints(tour):
             raise PlanningError(
                 f"{source}: the mission needs at least {min_waypoints(tour) + over + extra} items "
                 f"({min_waypoints(tour)} targets + {over} for home/take-off/end{_actions_note(n_actions)} + "
                 f"{extra} to turn from the climb-out onto the lead-in) but max items is {limit}")
-        waypoints = sample_tour(tour, tolerance_m=tol, max_items=budget - extra, max_step_rad=step_cap,
-                                approach_m=approach_m)
+        waypoints = sample_tour(tour, tolerance_m=tol, max_items=cut, max_step_rad=step_cap,
+                                approach_m=approach_m, clear_of_targets_m=clear_of_targets_m)
         meta["max_deviation_m"] = waypoints.max_deviation_m
         built = build(waypoints, frame, vehicle, mission_options, target_alt_m=target_alt_m, meta=meta,
                       actions=actions)
+    else:
+        raise PlanningError(f"{source}: the mission does not fit max items {limit} ({len(built.items)} items)")
     return waypoints, built
 
 

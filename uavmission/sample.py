@@ -161,46 +161,84 @@ def _leg_targets(tour) -> list[int]:
 MAX_SAMPLED_WAYPOINTS = 100_000
 
 
-def _count_estimate(tour, step_rad: float, approach_m: float = 0.0) -> int:
+def _count_estimate(tour, step_rad: float, approach_m: float = 0.0,
+                    reaches: list[tuple[float, float]] | None = None) -> int:
     """Waypoints :func:`_build` makes at ``step_rad`` before merging (an upper bound), cheaply."""
     n = 1
+    j = 0
     for leg in tour.legs:
         for seg in leg.segments:
             if seg.length_m < MIN_SEGMENT_M:
                 continue
             if seg.kind == "S":
-                n += 1 + len(approach_stations(seg.length_m, approach_m, float(tour.rho)))
+                ra, rb = reaches[j] if reaches is not None else (approach_m, approach_m)
+                j += 1
+                n += 1 + len(approach_stations(seg.length_m, ra, float(tour.rho), rb))
             else:
                 n += max(1, math.ceil(seg.length_m / seg.rho / step_rad - 1e-9))
         n += 1
     return n
 
 
-def approach_stations(length_m: float, approach_m: float, rho_m: float) -> list[float]:
+def approach_stations(length_m: float, approach_m: float, rho_m: float,
+                      end_m: float | None = None) -> list[float]:
     """Distances (m) from a straight's start of the waypoints put on it within ``approach_m``
-    of either end, at most ``APPROACH_STEP_RHO * rho_m`` apart (its end waypoint not included);
-    a straight no longer than twice ``approach_m`` is split evenly. Empty when ``approach_m`` is 0.
+    of its start and ``end_m`` (default ``approach_m``) of its end, at most
+    ``APPROACH_STEP_RHO * rho_m`` apart (its end waypoint not included); a straight no longer
+    than the two reaches together is split evenly. Empty when both are 0.
 
     Why: with ArduPilot's look-ahead (param2 = rho) the active waypoint is the first one at
     least rho ahead, so on a straight with only its end waypoint the aircraft turns early for
     the next arc and cuts inside it; waypoints on the straight keep the look-ahead on the path
     and give the waypoint placement something to move where the turn begins and ends."""
-    if approach_m <= 0 or length_m <= 0:
+    a = max(float(approach_m), 0.0)
+    b = a if end_m is None else max(float(end_m), 0.0)
+    if (a <= 0 and b <= 0) or length_m <= 0:
         return []
     step = APPROACH_STEP_RHO * rho_m
-    if length_m <= 2.0 * approach_m:
+    if length_m <= a + b or (b <= 0 and length_m <= a) or (a <= 0 and length_m <= b):
         k = int(math.ceil(length_m / step - 1e-9))
         return [length_m * j / k for j in range(1, k)]
-    k = int(math.ceil(approach_m / step - 1e-9))
-    near = [approach_m * j / k for j in range(1, k + 1)]
-    return near + [length_m - approach_m] + [length_m - d for d in reversed(near[:-1])]
+    near = []
+    if a > 0:
+        k = int(math.ceil(a / step - 1e-9))
+        near = [a * j / k for j in range(1, k + 1)]
+    far = []
+    if b > 0:
+        k = int(math.ceil(b / step - 1e-9))
+        far = [length_m - b * j / k for j in range(k, 0, -1)]
+    return near + far
+
+
+def straight_turns(tour) -> list[tuple[float, float]]:
+    """For each straight of ``tour`` (segments longer than MIN_SEGMENT_M, in flying order): the
+    turn before it and after it (radians of arc up to the straight before / after, or the tour's
+    end), what its approach waypoints serve."""
+    out: list[list[float]] = []
+    acc = 0.0
+    for leg in tour.legs:
+        for seg in leg.segments:
+            if seg.length_m < MIN_SEGMENT_M:
+                continue
+            if seg.kind == "S":
+                if out:
+                    out[-1][1] = acc
+                out.append([acc, 0.0])
+                acc = 0.0
+            else:
+                acc += seg.length_m / seg.rho
+    if out:
+        out[-1][1] = acc
+    return [(float(a), float(b)) for a, b in out]
 
 
 def _build(tour, step_rad: float | None, ends: list[int], tolerance_m: float | None = None,
-           approach_m: float = 0.0) -> _Builder:
+           approach_m: float = 0.0, reaches: list[tuple[float, float]] | None = None) -> _Builder:
     """Waypoints at angular step ``step_rad`` (and on straights near turns, see
-    :func:`approach_stations`); None: the targets alone."""
+    :func:`approach_stations`: ``approach_m`` from both ends of every straight, or ``reaches``
+    (start, end) per straight); None: the targets alone."""
     b = _Builder()
+    j_straight = 0
     b.tolerance = tolerance_m
     pts = np.asarray(tour.points, dtype=float)
     s_total = 0.0
@@ -221,7 +259,9 @@ def _build(tour, step_rad: float | None, ends: list[int], tolerance_m: float | N
             if length < MIN_SEGMENT_M:
                 continue
             if seg.kind == "S":
-                for d in approach_stations(length, approach_m, float(tour.rho)):
+                ra, rb = reaches[j_straight] if reaches is not None else (approach_m, approach_m)
+                j_straight += 1
+                for d in approach_stations(length, ra, float(tour.rho), rb):
                     p = seg.pose_at(d)
                     b.add(float(p[0]), float(p[1]), _wrap(float(p[2])), 0.0, math.nan, math.nan, -1,
                           s_total + d)
@@ -259,17 +299,50 @@ def _tour_pose(tour, s: float):
     return tour.legs[-1].q1  # pragma: no cover
 
 
-def _chord_ok(tour, a, b, tol: float) -> bool:
-    """Does the chord between rows a and b stay within ``tol`` of the path between them?"""
+def _chord_deviation_rows(tour, a, b, tol: float = math.inf) -> float:
+    """How far the path between rows a and b leaves the chord between them (m; stops early,
+    returning a value above ``tol``, once it exceeds ``tol``)."""
     pa, pb = np.array(a[:2]), np.array(b[:2])
     d = pb - pa
     dd = float(d @ d)
+    worst = 0.0
     for s in np.linspace(a[7], b[7], 33)[1:-1]:
         p = np.asarray(_tour_pose(tour, float(s))[:2], dtype=float)
         t = 0.0 if dd == 0 else min(max(float((p - pa) @ d) / dd, 0.0), 1.0)
-        if float(np.hypot(*(p - (pa + t * d)))) > tol:
-            return False
-    return True
+        worst = max(worst, float(np.hypot(*(p - (pa + t * d)))))
+        if worst > tol:
+            break
+    return worst
+
+
+def _chord_ok(tour, a, b, tol: float) -> bool:
+    """Does the chord between rows a and b stay within ``tol`` of the path between them?"""
+    return _chord_deviation_rows(tour, a, b, tol) <= tol
+
+
+def _clear_targets(b: _Builder, clear_m: float) -> list[tuple]:
+    """Drop the non-target waypoints closer than ``clear_m`` to a target (the placement flies a
+    target's waypoint through, and a leg that short beside it is below anything L1 resolves);
+    the pairs of kept rows whose chord now spans dropped ones."""
+    if clear_m <= 0:
+        return []
+    rows = b.rows
+    tgt = np.array([(r[0], r[1]) for r in rows if r[6] >= 0], dtype=float).reshape(-1, 2)
+    if not len(tgt):
+        return []
+    keep: list[tuple] = []
+    spans: list[tuple] = []
+    gap = False
+    for r in rows:
+        if r[6] < 0 and float(np.hypot(tgt[:, 0] - r[0], tgt[:, 1] - r[1]).min()) < clear_m:
+            gap = True
+            continue
+        if gap and keep:
+            spans.append((keep[-1], r))
+        keep.append(r)
+        gap = False
+    b.rows = keep
+    return spans
 
 
 def _merge_close(b: _Builder, tour) -> None:
@@ -329,17 +402,21 @@ def _to_waypoints(b: _Builder, tour, tolerance_m, step_rad, max_dev, warnings, a
 
 
 def sample_tour(tour, tolerance_m: float = 1.0, max_items: int | None = None,
-                max_step_rad: float | None = None, approach_m: float = 0.0) -> Waypoints:
+                max_step_rad: float | None = None, approach_m: float = 0.0,
+                clear_of_targets_m: float = 0.0) -> Waypoints:
     """Waypoints along ``tour`` within ``tolerance_m`` of it, at most ``max_items`` of them.
 
     tolerance_m: how far (m) the polyline through the waypoints may leave the path.
     max_items: waypoint budget (None: unlimited); the approach waypoints go first (those
-        farthest from the turns before the others), then the arcs are coarsened, then the
-        targets alone.
+        farthest from the turns before the others; then those of the gentlest turns), then
+        the arcs are coarsened, then the targets alone.
     max_step_rad: cap on the arc step (a firmware preference; relaxed first to fit).
     approach_m: waypoints on every straight within this distance (m) of its ends, at most
         ``APPROACH_STEP_RHO`` turn radii apart (:func:`approach_stations`); 0: a straight's
         end only.
+    clear_of_targets_m: leave out the path waypoints closer than this (m) to a target (what
+        the waypoint placement flies, ``uavmission.flight.place.NEAR_TARGET_M``); the chords
+        across them count in ``max_deviation_m``. 0: keep them.
     """
     try:
         tol = float(tolerance_m)
@@ -363,6 +440,19 @@ def sample_tour(tour, tolerance_m: float = 1.0, max_items: int | None = None,
         raise InputError(f"approach distance must be a number, got {approach_m!r}") from None
     if not math.isfinite(approach) or approach < 0:
         raise InputError(f"approach distance must be a finite number >= 0 m, got {approach_m}")
+    clear = float(clear_of_targets_m)
+    # the clearing drops waypoints the estimates count: they may then overshoot the budget
+    slack = 4 if clear > 0 else 1
+
+    def build(step_rad, tolerance, reach=0.0, reaches=None):
+        """(builder, the chords across waypoints left out beside targets)."""
+        b = _build(tour, step_rad, ends, tolerance, reach, reaches)
+        return b, (_clear_targets(b, clear) if step_rad is not None else [])
+
+    def done(b, step_rad, dev, spans, reach=0.0):
+        gap = max((_chord_deviation_rows(tour, a, c) for a, c in spans), default=0.0)
+        return _to_waypoints(b, tour, tol, step_rad, max(dev, gap), warnings, reach)
+
     warnings: list[str] = []
     if approach > 0:
         # as far from the turns as fits: whole approach steps less at a time
@@ -370,35 +460,58 @@ def sample_tour(tour, tolerance_m: float = 1.0, max_items: int | None = None,
         a_step = APPROACH_STEP_RHO * rho
         k = int(math.ceil(approach / a_step - 1e-9))
         for reach in [approach] + [j * a_step for j in range(k - 1, 0, -1)]:
-            if _count_estimate(tour, step, reach) > budget:
+            if _count_estimate(tour, step, reach) > slack * budget:
                 continue
-            b = _build(tour, step, ends, tol, reach)
+            b, spans = build(step, tol, reach)
             if len(b.rows) <= budget:
                 if reach < approach:
                     warnings.append(f"the waypoints on straights reach {reach:.0f} m from the turns (not "
                                     f"{approach:.0f} m) to fit {budget} waypoints")
-                return _to_waypoints(b, tour, tol, step, sagitta_m(rho, step), warnings, reach)
+                return done(b, step, sagitta_m(rho, step), spans, reach)
+        # not even one approach step at every turn: the full reach at the sharpest turns that fit
+        turns = straight_turns(tour)
+        order = sorted(((t, j, side) for j, pair in enumerate(turns) for side, t in enumerate(pair) if t > 0),
+                       key=lambda e: (-e[0], e[1], e[2]))
+
+        def reaches_for(n_ends):
+            r = [[0.0, 0.0] for _ in turns]
+            for _, j, side in order[:n_ends]:
+                r[j][side] = approach
+            return [tuple(x) for x in r]
+
+        lo, hi, best = 0, len(order), None   # count(lo) fits (lo = 0: checked below), count(hi) does not
+        while hi - lo > 1:
+            mid = (lo + hi) // 2
+            trial = build(step, tol, reaches=reaches_for(mid))
+            if len(trial[0].rows) <= budget:
+                lo, best = mid, trial
+            else:
+                hi = mid
+        if best is not None:
+            warnings.append(f"the waypoints on straights are at the {lo} sharpest of {len(order)} turn ends "
+                            f"only, to fit {budget} waypoints")
+            return done(best[0], step, sagitta_m(rho, step), best[1], approach)
         warnings.append(f"the waypoints on straights near turns were left out to fit {budget} waypoints")
     estimate = _count_estimate(tour, step)
     if max_items is None and estimate > MAX_SAMPLED_WAYPOINTS:
         raise InputError(f"a tolerance of {tol:g} m on turns of radius {rho:g} m needs about {estimate} "
                          f"waypoints (more than {MAX_SAMPLED_WAYPOINTS}); use a larger tolerance")
     if estimate <= 4 * (max_items if max_items is not None else MAX_SAMPLED_WAYPOINTS):
-        b = _build(tour, step, ends, tol)
+        b, spans = build(step, tol)
         if max_items is None or len(b.rows) <= max_items:
-            return _to_waypoints(b, tour, tol, step, sagitta_m(rho, step), warnings)
+            return done(b, step, sagitta_m(rho, step), spans)
 
-    coarsest = _build(tour, math.pi, ends, sagitta_m(rho, math.pi))
+    coarsest, spans_c = build(math.pi, sagitta_m(rho, math.pi))
     if len(coarsest.rows) <= max_items:
         lo, hi = step, math.pi          # count(lo) > max_items >= count(hi)
-        best = coarsest
+        best, best_spans = coarsest, spans_c
         for _ in range(60):
             if hi - lo < 1e-6:
                 break
             mid = 0.5 * (lo + hi)
-            trial = _build(tour, mid, ends, max(tol, sagitta_m(rho, mid)))
+            trial, spans = build(mid, max(tol, sagitta_m(rho, mid)))
             if len(trial.rows) <= max_items:
-                hi, best = mid, trial
+                hi, best, best_spans = mid, trial, spans
             else:
                 lo = mid
         dev = sagitta_m(rho, hi)
@@ -406,9 +519,9 @@ def sample_tour(tour, tolerance_m: float = 1.0, max_items: int | None = None,
             warnings.append(f"arc sampling coarsened to {math.degrees(hi):.1f} deg steps to fit "
                             f"{max_items} waypoints: the path may be left by up to {dev:.2f} m "
                             f"(tolerance {tol:g} m)")
-        return _to_waypoints(best, tour, tol, hi, dev, warnings)
+        return done(best, hi, dev, best_spans)
 
-    only = _build(tour, None, ends)
+    only, _ = build(None, None)
     if len(only.rows) > max_items:
         raise MissionTooLargeError(
             f"the mission needs at least {len(only.rows)} waypoints (one per target) but only "
@@ -416,7 +529,7 @@ def sample_tour(tour, tolerance_m: float = 1.0, max_items: int | None = None,
     dev = _chord_deviation(tour, ends)
     warnings.append(f"only the {len(only.rows)} targets fit in {max_items} waypoints: the turns are "
                     f"not sampled and the path may be left by up to {dev:.1f} m")
-    return _to_waypoints(only, tour, tol, None, dev, warnings)
+    return done(only, None, dev, [])
 
 
 def min_waypoints(tour) -> int:

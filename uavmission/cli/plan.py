@@ -432,6 +432,10 @@ def _human(s: dict) -> str:
         lines.insert(1, f"visiting order chosen: {' '.join(s['visiting_order'])} (the bound holds for every "
                         f"order; the order given: {s['given_order_length_m']:.1f} m, the Euclidean-TSP order: "
                         f"{s['euclidean_order_length_m']:.1f} m, each with optimal headings)")
+    if s.get("takeoff_heading_deg") is not None:
+        how = ("as given" if s.get("takeoff_heading_given") else
+               "chosen towards the lead-in; launch on it, or give the runway's with --takeoff-heading")
+        lines.append(f"take-off: climb-out on {s['takeoff_heading_deg']:.0f} deg ({how})")
     lines.extend(aircraft_lines(v))
     pl = s.get("placement")
     if pl and not pl.get("used", True):
