@@ -164,20 +164,21 @@ MAX_SAMPLED_WAYPOINTS = 100_000
 def _count_estimate(tour, step_rad: float, approach_m: float = 0.0,
                     reaches: list[tuple[float, float]] | None = None) -> int:
     """Waypoints :func:`_build` makes at ``step_rad`` before merging (an upper bound), cheaply."""
-    n = 1
+    n = 1 + len(tour.legs)
     j = 0
-    for leg in tour.legs:
-        for seg in leg.segments:
-            if seg.length_m < MIN_SEGMENT_M:
-                continue
-            if seg.kind == "S":
-                ra, rb = reaches[j] if reaches is not None else (approach_m, approach_m)
-                j += 1
-                n += 1 + len(approach_stations(seg.length_m, ra, float(tour.rho), rb))
-            else:
-                n += max(1, math.ceil(seg.length_m / seg.rho / step_rad - 1e-9))
-        n += 1
+    for seg in _segments(tour):
+        if seg.kind == "S":
+            ra, rb = reaches[j] if reaches is not None else (approach_m, approach_m)
+            j += 1
+            n += 1 + len(approach_stations(seg.length_m, ra, float(tour.rho), rb))
+        else:
+            n += max(1, math.ceil(seg.length_m / seg.rho / step_rad - 1e-9))
     return n
+
+
+def _segments(tour):
+    """The tour's segments in flying order, without the ones too short to add geometry."""
+    return (seg for leg in tour.legs for seg in leg.segments if seg.length_m >= MIN_SEGMENT_M)
 
 
 def approach_stations(length_m: float, approach_m: float, rho_m: float,
@@ -216,17 +217,14 @@ def straight_turns(tour) -> list[tuple[float, float]]:
     end), what its approach waypoints serve."""
     out: list[list[float]] = []
     acc = 0.0
-    for leg in tour.legs:
-        for seg in leg.segments:
-            if seg.length_m < MIN_SEGMENT_M:
-                continue
-            if seg.kind == "S":
-                if out:
-                    out[-1][1] = acc
-                out.append([acc, 0.0])
-                acc = 0.0
-            else:
-                acc += seg.length_m / seg.rho
+    for seg in _segments(tour):
+        if seg.kind != "S":
+            acc += seg.length_m / seg.rho
+            continue
+        if out:
+            out[-1][1] = acc
+        out.append([acc, 0.0])
+        acc = 0.0
     if out:
         out[-1][1] = acc
     return [(float(a), float(b)) for a, b in out]
