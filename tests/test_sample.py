@@ -355,3 +355,9 @@ def test_the_budget_counts_the_waypoints_left_after_clearing():
     unclear = sample_tour(tour, tolerance_m=0.3, approach_m=120.0)
     assert len(unclear) > len(full) == len(w) and not w.warnings
     np.testing.assert_array_equal(w.xy, full.xy)
+
+
+@pytest.mark.parametrize("bad", [-1.0, float("nan"), float("inf"), "x"])
+def test_bad_clearance_around_targets(bad):
+    with pytest.raises(InputError, match="clearance around targets"):
+        sample_tour(_tour(*ZIGZAG, rho=80.0), clear_of_targets_m=bad)

@@ -505,8 +505,8 @@ def build(waypoints, frame, vehicle, options: MissionOptions | None = None, *,
 
     Items (all simple items, MAVLink numbers from pymavlink): [home (ArduPilot)],
     NAV_TAKEOFF, [DO_CHANGE_SPEED], [a Dubins transition from the climb-out: ArduPilot
-    with a home always, others where a straight leg to the lead-in cannot be flown], [lead-in], the sampled NAV_WAYPOINTs
-    with the firmware's hints, [PX4: the last target's run-out, a NAV_WAYPOINT
+    with a home always, others where a straight leg to the lead-in cannot be flown],
+    [lead-in], the sampled NAV_WAYPOINTs with the firmware's hints, [PX4: the last target's run-out, a NAV_WAYPOINT
     :func:`last_target_run_out_m` further on its course], then the end ("rtl" / "loiter" /
     "land", from the run-out's end where there is one).
     """

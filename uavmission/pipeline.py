@@ -230,13 +230,14 @@ def plan_mission(targets, vehicle: VehicleModel, mission: MissionOptions = _MISS
                                 f"{tour.length:g} m, shorter than the {chord:.1f} m of straight lines "
                                 f"through the targets (turn radius {rho:g} m); not writing it")
         placing = places_for_flight(vehicle, options)
-        if placing:
-            from .flight.place import NEAR_TARGET_M
+        clear = 0.0
+        if placing:  # (the flight model's import is kept off the other paths)
+            from .flight.place import NEAR_TARGET_M as clear
         waypoints, built = mission_from_tour(tour, frame, vehicle, options,
                                              target_alt_m=alt if order is None else alt[list(order)],
                                              meta={"source": targets.source},
                                              approach_m=PLACEMENT_APPROACH_RHO * rho if placing else 0.0,
-                                             clear_of_targets_m=NEAR_TARGET_M if placing else 0.0)
+                                             clear_of_targets_m=clear)
         return tour, waypoints, built
 
     tour, waypoints, built = stage(planner, mission)

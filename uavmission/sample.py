@@ -438,7 +438,12 @@ def sample_tour(tour, tolerance_m: float = 1.0, max_items: int | None = None,
         raise InputError(f"approach distance must be a number, got {approach_m!r}") from None
     if not math.isfinite(approach) or approach < 0:
         raise InputError(f"approach distance must be a finite number >= 0 m, got {approach_m}")
-    clear = float(clear_of_targets_m)
+    try:
+        clear = float(clear_of_targets_m)
+    except (TypeError, ValueError):
+        raise InputError(f"clearance around targets must be a number, got {clear_of_targets_m!r}") from None
+    if not math.isfinite(clear) or clear < 0:
+        raise InputError(f"clearance around targets must be a finite number >= 0 m, got {clear_of_targets_m}")
     # the clearing drops waypoints the estimates count: they may then overshoot the budget
     slack = 4 if clear > 0 else 1
 
@@ -477,7 +482,8 @@ def sample_tour(tour, tolerance_m: float = 1.0, max_items: int | None = None,
                 r[j][side] = approach
             return [tuple(x) for x in r]
 
-        lo, hi, best = 0, len(order), None   # count(lo) fits (lo = 0: checked below), count(hi) does not
+        # the largest number of ends that fits: n = lo fits (0: nothing tried yet), n = hi does not
+        lo, hi, best = 0, len(order) + 1, None
         while hi - lo > 1:
             mid = (lo + hi) // 2
             trial = build(step, tol, reaches=reaches_for(mid))
