@@ -399,6 +399,17 @@ def _to_waypoints(b: _Builder, tour, tolerance_m, step_rad, max_dev, warnings, a
         warnings=tuple(warnings), approach_m=float(approach_m))
 
 
+def _metres(value, what: str, positive: bool = False) -> float:
+    """``value`` as a finite distance (m), >= 0 (> 0 if ``positive``); one-line InputError else."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"{what} must be a number, got {value!r}") from None
+    if not math.isfinite(v) or v < 0 or (positive and v == 0):
+        raise InputError(f"{what} must be a finite number {'>' if positive else '>='} 0 m, got {value}")
+    return v
+
+
 def sample_tour(tour, tolerance_m: float = 1.0, max_items: int | None = None,
                 max_step_rad: float | None = None, approach_m: float = 0.0,
                 clear_of_targets_m: float = 0.0) -> Waypoints:
@@ -416,12 +427,7 @@ def sample_tour(tour, tolerance_m: float = 1.0, max_items: int | None = None,
         the waypoint placement flies, ``uavmission.flight.place.NEAR_TARGET_M``); the chords
         across them count in ``max_deviation_m``. 0: keep them.
     """
-    try:
-        tol = float(tolerance_m)
-    except (TypeError, ValueError):
-        raise InputError(f"tolerance must be a number, got {tolerance_m!r}") from None
-    if not math.isfinite(tol) or tol <= 0:
-        raise InputError(f"tolerance must be a finite number > 0 m, got {tolerance_m}")
+    tol = _metres(tolerance_m, "tolerance", positive=True)
     if max_items is not None:
         if int(max_items) != max_items or max_items < 1:
             raise InputError(f"max items must be a whole number >= 1, got {max_items}")
@@ -432,18 +438,8 @@ def sample_tour(tour, tolerance_m: float = 1.0, max_items: int | None = None,
     rho = float(tour.rho)
     tol_step = arc_step_rad(rho, tol)
     step = arc_step_rad(rho, tol, max_step_rad)
-    try:
-        approach = float(approach_m)
-    except (TypeError, ValueError):
-        raise InputError(f"approach distance must be a number, got {approach_m!r}") from None
-    if not math.isfinite(approach) or approach < 0:
-        raise InputError(f"approach distance must be a finite number >= 0 m, got {approach_m}")
-    try:
-        clear = float(clear_of_targets_m)
-    except (TypeError, ValueError):
-        raise InputError(f"clearance around targets must be a number, got {clear_of_targets_m!r}") from None
-    if not math.isfinite(clear) or clear < 0:
-        raise InputError(f"clearance around targets must be a finite number >= 0 m, got {clear_of_targets_m}")
+    approach = _metres(approach_m, "approach distance")
+    clear = _metres(clear_of_targets_m, "clearance around targets")
     # the clearing drops waypoints the estimates count: they may then overshoot the budget
     slack = 4 if clear > 0 else 1
 
