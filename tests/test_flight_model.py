@@ -235,6 +235,75 @@ def test_validate_predict_needs_an_arduplane_mission(tmp_path, capsys):
     assert "--predict models ArduPlane" in capsys.readouterr().err
 
 
+READBACK = FIXTURES / "sitl" / "arduplane_home_after_readback.tlog"
+
+
+def _last_home_position(path):
+    """The last HOME_POSITION in a tlog, read with pymavlink alone."""
+    from pymavlink import mavutil
+    conn = mavutil.mavlogfile(str(path))
+    last = None
+    while True:
+        msg = conn.recv_match(type="HOME_POSITION")
+        if msg is None:
+            break
+        last = msg
+    conn.close()
+    return last
+
+
+def test_a_log_read_back_before_the_home_was_set_takes_the_home_the_vehicle_reported(tmp_path, capsys):
+    # ArduPlane SITL answered the download with an empty item 0 (home not yet set); it sent
+    # HOME_POSITION later: the prediction flies from there
+    from uavmission.validate import load_mission_file
+    mission, _, notes = load_mission_file(READBACK)
+    assert mission.items[0].x == 0 and mission.items[0].y == 0
+    hp = _last_home_position(READBACK)
+    assert mission.home.lat_deg == pytest.approx(hp.latitude / 1e7, abs=1e-9)
+    assert mission.home.lon_deg == pytest.approx(hp.longitude / 1e7, abs=1e-9)
+    assert mission.home.alt_amsl_m == pytest.approx(hp.altitude / 1000.0, abs=1e-6)
+    assert "from the log's HOME_POSITION" in notes[0]
+    # the flight it came from (``bench flight`` cell random-2 / plane / calm, launched on 164.1 deg):
+    # SITL flew these closest approaches to the eight targets (GLOBAL_POSITION_INT, sitl/README.md)
+    flown = [0.29, 0.14, 0.06, 0.40, 0.26, 0.52, 0.31, 0.10]
+    import json
+    from uavmission.bench.flight import target_set
+    targets, _ = target_set("random-2")
+    csv = tmp_path / "targets.csv"
+    csv.write_text("lat,lon\n" + "".join(f"{a:.9f},{b:.9f}\n" for a, b in zip(targets.lat_deg, targets.lon_deg)))
+    parm = ROOT / "uavmission" / "data" / "arduplane_sitl.parm"
+    assert main(["validate", str(READBACK), "--predict", "--vehicle-params", str(parm), "--targets", str(csv),
+                 "--takeoff-heading", "164.1", "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)["prediction"]["targets"]
+    assert len(rows) == 8
+    assert all(abs(r["miss_m"] - f) < 1.5 for r, f in zip(rows, flown)), [r["miss_m"] for r in rows]
+
+
+def test_validate_predict_flies_from_the_home_given(tmp_path, capsys):
+    import json
+    from pyproj import Geod
+    wpl = tmp_path / "m.waypoints"
+    # item 0 left empty, as some tools write it; two waypoints 1 km north-east of the home given
+    lines = ["QGC WPL 110", "0\t1\t0\t16\t0\t0\t0\t0\t0\t0\t0\t1",
+             "1\t0\t3\t22\t15\t0\t0\t0\t0\t0\t60\t1"]
+    g = Geod(ellps="WGS84")
+    for k, dist in enumerate((1000.0, 1600.0)):
+        lon, lat, _ = g.fwd(HOME.lon_deg, HOME.lat_deg, 45.0, dist)
+        lines.append(f"{k + 2}\t0\t3\t16\t0\t0\t0\t0\t{lat:.7f}\t{lon:.7f}\t60\t1")
+    wpl.write_text("\n".join(lines) + "\n")
+    code = main(["validate", str(wpl), "--predict", "--airspeed", "22"])
+    err = capsys.readouterr().err
+    assert code == 2 and "give --home" in err and len(err.strip().splitlines()) == 1
+    assert main(["validate", str(wpl), "--predict", "--airspeed", "22", "--json", "--home",
+                 f"{HOME.lat_deg},{HOME.lon_deg},{HOME.alt_amsl_m}"]) == 0
+    rows = json.loads(capsys.readouterr().out)["prediction"]["targets"]
+    # straight out from home on the bearing of both waypoints: each flown over
+    assert len(rows) == 2 and all(r["miss_m"] < 2.0 for r in rows)
+    code = main(["validate", str(wpl), "--home", "47.4,8.5"])
+    err = capsys.readouterr().err
+    assert code == 2 and "--home applies to --predict" in err
+
+
 def test_arduplane_steering_points_are_not_corners():
     """Waypoints whose param2 covers the leg into them are left before they are reached (Plane
     moves on within param2): a jagged run of them passes; the same points with param2 = 0 (flown

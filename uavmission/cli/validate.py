@@ -71,6 +71,9 @@ def register(sub) -> None:
                         "waypoint), where each is reached, and the deviation")
     p.add_argument("--takeoff-heading", type=_finite, metavar="DEG",
                    help="--predict: the launch heading, compass degrees (default: towards the first waypoint)")
+    p.add_argument("--home", metavar="LAT,LON[,ALT]",
+                   help="--predict: the vehicle's home (degrees, metres AMSL, default 0), for a mission that "
+                        "carries none or to fly it from another; ArduPlane takes off and returns there")
     p.add_argument("--json", action="store_true", help="machine-readable report on stdout")
     p.set_defaults(func=run)
 
@@ -92,8 +95,12 @@ def run(args) -> int:
         for flag, name in (("bank", "ROLL_LIMIT_DEG"), ("l1_period", "NAVL1_PERIOD"), ("l1_damping", "NAVL1_DAMPING")):
             if getattr(args, flag) is None and name in params and args.airspeed is not None:
                 setattr(args, flag, params[name].value)
-    if (args.takeoff_heading is not None) and not args.predict:
-        raise InputError("--takeoff-heading applies to --predict")
+    for flag in ("takeoff_heading", "home"):
+        if getattr(args, flag) is not None and not args.predict:
+            raise InputError(f"--{flag.replace('_', '-')} applies to --predict")
+    if args.home is not None:
+        from .plan import parse_home
+        args.home = parse_home(args.home)
     for name in ("bank", "l1_period", "l1_damping"):
         if getattr(args, name) is not None and args.airspeed is None:
             raise InputError(f"--{name.replace('_', '-')} needs --airspeed")
@@ -149,9 +156,16 @@ def _predict(args, given: dict, targets, params, wind: float, wind_from) -> dict
     if args.firmware and args.firmware != "ardupilot" or mission.firmware != "ardupilot" and not args.firmware:
         raise InputError("--predict models ArduPlane: the mission must be for ArduPilot (--firmware ardupilot)")
     ensure_compiled("predict")
+    from dataclasses import replace
     if args.firmware:
-        from dataclasses import replace
         mission = replace(mission, firmware="ardupilot")
+    if args.home is not None:
+        from ..mission import Home
+        lat, lon, alt = (tuple(args.home) + (0.0,))[:3]
+        mission = replace(mission, home=Home(lat, lon, alt))
+    elif mission.home is None and not (mission.items and (mission.items[0].x or mission.items[0].y)):
+        raise InputError(f"{args.file}: --predict needs the vehicle's home and item 0 holds none: give --home "
+                         "LAT,LON[,ALT]")
     speed = given["airspeed"]
     if speed is None and not (params and "AIRSPEED_CRUISE" in params):
         speed = mission.cruise_speed_mps

@@ -75,7 +75,7 @@ def nav_items(mission, frame) -> NavItems:
     elif mission.firmware == "ardupilot" and items and (items[0].x or items[0].y):
         hlat, hlon = items[0].lat_deg, items[0].lon_deg
     else:
-        raise InputError("the flight prediction needs the mission's home (item 0 for ArduPilot, or --home)")
+        raise InputError("the flight prediction needs the mission's home (Mission.home, or item 0 for ArduPilot)")
     takeoff = None
     airspeed = None
     nav = []

@@ -9,6 +9,7 @@ structural findings.
 from __future__ import annotations
 
 import os
+from dataclasses import replace
 from pathlib import Path
 
 from ..errors import InputError
@@ -113,7 +114,35 @@ def _load_tlog(path: Path, source: str) -> tuple[Mission, list[Finding], list[st
         if h.x or h.y:
             m = Mission(items=m.items, firmware=m.firmware, home=Home(h.lat_deg, h.lon_deg, h.z), fence=m.fence,
                         rally=m.rally, meta=m.meta)
+    if firmware == "ardupilot" and m.home is None:
+        # read back before the vehicle had a home (item 0 empty): the home it reported later
+        found = _logged_home(path, t.vehicle)
+        if found is not None:
+            m = replace(m, home=found[0])
+            note += (f"; home {found[0].lat_deg:.7f}, {found[0].lon_deg:.7f}, {found[0].alt_amsl_m:.1f} m from the "
+                     f"log's HOME_POSITION ({found[1]} s into the log; item 0 was empty)")
     return m, [], [note]
+
+
+def _logged_home(path: Path, vehicle):
+    """(Home, seconds into the log) of the vehicle's last HOME_POSITION with a position, or None:
+    ArduPilot resets its home when it arms, so the last one is where the flight started."""
+    from ..formats.tlog import read_tlog
+    from ..mission import Home
+    last = None
+    t_first = None
+    try:
+        for t_us, msg in read_tlog(path):
+            t_first = t_us if t_first is None else t_first
+            if msg.get_type() == "HOME_POSITION" and (msg.get_srcSystem(), msg.get_srcComponent()) == vehicle \
+                    and (msg.latitude or msg.longitude):
+                last = (msg.latitude, msg.longitude, msg.altitude, t_us)
+    except Exception:  # noqa: BLE001 -- the transfers were read; a damaged tail only ends the search
+        pass
+    if last is None:
+        return None
+    lat, lon, alt_mm, t_us = last
+    return Home(lat / 1e7, lon / 1e7, alt_mm / 1000.0), round((t_us - t_first) / 1e6)
 
 
 def _tlog_firmware(path: Path, transfer) -> str:
