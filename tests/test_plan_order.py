@@ -167,6 +167,28 @@ def test_never_longer_than_the_order_given_or_the_euclidean_order():
             assert eu <= float(np.sum(np.hypot(*np.diff(f, axis=0).T))) + 1e-6
 
 
+def test_finer_headings_shorten_a_dense_tour_and_its_legs_add_up():
+    # 12 targets in a square of 3 rho, closer than a turn radius: the 8-heading generalized TSP
+    # and the local search leave a tour that the 16-heading one shortens (by 9 % here,
+    # deterministic: LKH is seeded); never longer, and its legs add up to its length
+    rng = np.random.default_rng(8)
+    rho = 100.0
+    pts = rng.uniform(0.0, 3 * rho, (12, 2))
+    msgs = []
+    coarse = plan_order(pts, rho, _opts(closed=True, lower_bound=False), budget=OrderBudget(gtsp_nodes=0, restarts=1))
+    fine = plan_order(pts, rho, _opts(closed=True, lower_bound=False),
+                      budget=OrderBudget(gtsp_nodes=12 * 16, restarts=1), progress=lambda f, m: msgs.append(m))
+    assert any("over 16 headings" in m for m in msgs)
+    assert not any("over 32 headings" in m for m in msgs)       # 12 x 32 nodes is over the budget
+    assert fine.length < 0.97 * coarse.length
+    q = np.column_stack([np.asarray(fine.points), np.asarray(fine.headings)])
+    legs = float(np.sum(shortest_length(q[:-1], q[1:], rho))) + float(shortest_length(q[-1], q[0], rho))
+    assert legs == pytest.approx(fine.length, rel=1e-9)
+    assert sorted(fine.order) == list(range(12)) and np.allclose(np.asarray(fine.points), pts[list(fine.order)])
+    with pytest.raises(PlanningError, match="gtsp_nodes must be an integer >= 0"):
+        plan_order(pts, rho, _opts(), budget=OrderBudget(gtsp_nodes=-1))
+
+
 @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(n=st.integers(3, 6), side=st.floats(1.5, 12.0), seed=st.integers(0, 10_000),
        closed=st.booleans())

@@ -8,7 +8,9 @@ given and of the Euclidean-TSP order (each with optimal headings) in ``tour.stat
 
 Upper bound (``lkh``): the order given and the Euclidean TSP order, then the Dubins
 TSP as a generalized TSP over sampled headings (Noon--Bean transformation, LKH),
-restarted from the best tour with its own headings added to the candidates; every
+restarted from the best tour with its own headings added to the candidates, then a
+local search and, while they find shorter tours, generalized TSPs over finer heading
+grids (``OrderBudget.gtsp_nodes``); every
 order found gets optimal headings from the fixed-order planner (``plan.optimal``,
 heading DP + refinement). The best tour is kept, so it is never longer than the
 Euclidean-TSP order with optimal headings, nor than the order given.
@@ -43,6 +45,10 @@ class OrderBudget:
 
     * ``grid``: candidate headings per target in the first generalized TSP;
     * ``restarts``: generalized-TSP restarts from the best tour (its headings added);
+    * ``gtsp_nodes``: after the local search, while the tour gets shorter, the generalized TSP
+      again with twice the headings (the best tour's added), as long as targets x headings
+      stays within this many nodes; a shorter order found goes through the local search too
+      (dense instances, targets closer than the turn radius, need the finer heading choice);
     * ``lkh_runs`` / ``lkh_trials``: LKH runs and trials per run (None: LKH's default, n);
     * ``search_grid`` / ``search_sweeps`` / ``search_near``: headings per target, sweeps and
       neighbours of the local search over orders (2-opt, or-opt) on the heading-grid DP;
@@ -51,6 +57,7 @@ class OrderBudget:
 
     grid: int = 8
     restarts: int = 2
+    gtsp_nodes: int = 640
     lkh_runs: int = 1
     lkh_trials: int | None = None
     search_grid: int = 16
@@ -63,7 +70,7 @@ class OrderBudget:
             v = getattr(self, name)
             if not (isinstance(v, int) and v >= 1):
                 raise PlanningError(f"order budget: {name} must be an integer >= 1, got {v!r}")
-        for name in ("restarts", "bound_nodes", "search_sweeps"):
+        for name in ("restarts", "gtsp_nodes", "bound_nodes", "search_sweeps"):
             v = getattr(self, name)
             if not (isinstance(v, int) and v >= 0):
                 raise PlanningError(f"order budget: {name} must be an integer >= 0, got {v!r}")
@@ -153,6 +160,34 @@ def _local_search(inst: OrderInstance, starts, budget: OrderBudget, h0: float) -
                                 near, budget.search_sweeps)
         out.append(inst.check_order(res.tolist()))
     return out
+
+
+def _finer_gtsp(inst: OrderInstance, budget: OrderBudget, best, evaluate, say):
+    """The best (length, order) after generalized TSPs over 2, 4, ... times ``budget.grid``
+    headings (the best tour's own added), while they find shorter tours and targets x
+    headings stays within ``budget.gtsp_nodes``; each shorter order is then polished by the
+    local search. Never longer than ``best``."""
+    from .lkh import gtsp_order, heading_sets
+
+    n = inst.n
+    k = 2 * budget.grid
+    while k * n <= budget.gtsp_nodes:
+        bo = list(best[1])
+        extra = np.empty(n)
+        extra[bo] = evaluate(bo)[1]
+        o, _ = gtsp_order(inst, heading_sets(inst, k, extra=extra, near=NEAR_HEADINGS), runs=budget.lkh_runs,
+                          max_trials=budget.lkh_trials)
+        L = evaluate(o)[0]
+        if budget.search_sweeps > 0:
+            for p in _local_search(inst, [list(o)], budget, float(evaluate(o)[1][0])):
+                if evaluate(p)[0] < L:
+                    o, L = p, evaluate(p)[0]
+        say(0.15, f"generalized TSP over {k} headings: {L:.1f} m")
+        if not L < best[0] - 1e-9 * best[0]:
+            break
+        best = (L, tuple(o))
+        k *= 2
+    return best
 
 
 _OPTIMIZE = PlannerOptions(order="optimize")
@@ -255,6 +290,8 @@ def plan_order(points, rho: float, options: PlannerOptions = _OPTIMIZE, *, budge
             if L < best[0]:
                 best = (L, tuple(o))
         say(0.15, f"local search: {best[0]:.1f} m")
+    if n >= 4 and _free_orders(inst) > EXHAUSTIVE_ORDERS:
+        best = _finer_gtsp(inst, budget, best, evaluate, say)
     t_ub = time.perf_counter() - t0
 
     lb = None
