@@ -185,6 +185,11 @@ def test_finer_headings_shorten_a_dense_tour_and_its_legs_add_up():
     legs = float(np.sum(shortest_length(q[:-1], q[1:], rho))) + float(shortest_length(q[-1], q[0], rho))
     assert legs == pytest.approx(fine.length, rel=1e-9)
     assert sorted(fine.order) == list(range(12)) and np.allclose(np.asarray(fine.points), pts[list(fine.order)])
+    # the same targets spread over 12 rho (nearest neighbours ~1.8 rho apart): not dense, not tried
+    msgs.clear()
+    plan_order(4 * pts, rho, _opts(closed=True, lower_bound=False), budget=OrderBudget(gtsp_nodes=12 * 16, restarts=1),
+               progress=lambda f, m: msgs.append(m))
+    assert msgs and not any("over 16 headings" in m for m in msgs)
     with pytest.raises(PlanningError, match="gtsp_nodes must be an integer >= 0"):
         plan_order(pts, rho, _opts(), budget=OrderBudget(gtsp_nodes=-1))
 

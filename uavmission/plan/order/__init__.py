@@ -9,8 +9,9 @@ given and of the Euclidean-TSP order (each with optimal headings) in ``tour.stat
 Upper bound (``lkh``): the order given and the Euclidean TSP order, then the Dubins
 TSP as a generalized TSP over sampled headings (Noon--Bean transformation, LKH),
 restarted from the best tour with its own headings added to the candidates, then a
-local search and, while they find shorter tours, generalized TSPs over finer heading
-grids (``OrderBudget.gtsp_nodes``); every
+local search and, on dense instances (targets mostly closer than 0.7 rho to their
+nearest neighbour) and while they find shorter tours, generalized TSPs over finer
+heading grids (``OrderBudget.gtsp_nodes``); every
 order found gets optimal headings from the fixed-order planner (``plan.optimal``,
 heading DP + refinement). The best tour is kept, so it is never longer than the
 Euclidean-TSP order with optimal headings, nor than the order given.
@@ -45,7 +46,8 @@ class OrderBudget:
 
     * ``grid``: candidate headings per target in the first generalized TSP;
     * ``restarts``: generalized-TSP restarts from the best tour (its headings added);
-    * ``gtsp_nodes``: after the local search, while the tour gets shorter, the generalized TSP
+    * ``gtsp_nodes``: on dense instances (``DENSE_NEAREST_RHO``), after the local search,
+      while the tour gets shorter, the generalized TSP
       again with twice the headings (the best tour's added), as long as targets x headings
       stays within this many nodes; a shorter order found goes through the local search too
       (dense instances, targets closer than the turn radius, need the finer heading choice);
@@ -160,6 +162,20 @@ def _local_search(inst: OrderInstance, starts, budget: OrderBudget, h0: float) -
                                 near, budget.search_sweeps)
         out.append(inst.check_order(res.tolist()))
     return out
+
+
+#: an instance is dense when the median distance from a target to its nearest neighbour is
+#: below this many turn radii (uniform instances of bench order: 0.35-0.64 rho in a 5 rho square
+#: at n = 20-30, where finer heading grids shortened the tour by 0.6-4.7 %; 0.75-0.95 rho at
+#: n = 10 / 5 rho, n = 30 / 10 rho and the paper family's n = 30, where they did not, or by 0.3 %)
+DENSE_NEAREST_RHO = 0.7
+
+
+def _dense(inst: OrderInstance) -> bool:
+    p = inst.points
+    d = np.hypot(*(p[:, None, :] - p[None, :, :]).transpose(2, 0, 1))
+    np.fill_diagonal(d, np.inf)
+    return bool(np.median(d.min(axis=1)) < DENSE_NEAREST_RHO * inst.rho)
 
 
 def _finer_gtsp(inst: OrderInstance, budget: OrderBudget, best, evaluate, say):
@@ -290,7 +306,7 @@ def plan_order(points, rho: float, options: PlannerOptions = _OPTIMIZE, *, budge
             if L < best[0]:
                 best = (L, tuple(o))
         say(0.15, f"local search: {best[0]:.1f} m")
-    if n >= 4 and _free_orders(inst) > EXHAUSTIVE_ORDERS:
+    if n >= 4 and _free_orders(inst) > EXHAUSTIVE_ORDERS and _dense(inst):
         best = _finer_gtsp(inst, budget, best, evaluate, say)
     t_ub = time.perf_counter() - t0
 
