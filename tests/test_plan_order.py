@@ -194,6 +194,22 @@ def test_finer_headings_shorten_a_dense_tour_and_its_legs_add_up():
         plan_order(pts, rho, _opts(), budget=OrderBudget(gtsp_nodes=-1))
 
 
+def test_the_finer_search_keeps_fixed_ends_and_the_start_heading():
+    rng = np.random.default_rng(8)
+    rho = 100.0
+    pts = rng.uniform(0.0, 3 * rho, (12, 2))
+    msgs = []
+    opts = _opts(start_at=3, end_at=7, start_heading=0.5, lower_bound=False)
+    coarse = plan_order(pts, rho, opts, budget=OrderBudget(gtsp_nodes=0, restarts=1))
+    fine = plan_order(pts, rho, opts, budget=OrderBudget(gtsp_nodes=12 * 16, restarts=1),
+                      progress=lambda f, m: msgs.append(m))
+    assert any("over 16 headings" in m for m in msgs)
+    assert fine.order[0] == 3 and fine.order[-1] == 7 and fine.headings[0] == pytest.approx(0.5)
+    assert fine.length <= coarse.length * (1 + 1e-12)
+    q = np.column_stack([np.asarray(fine.points), np.asarray(fine.headings)])
+    assert float(np.sum(shortest_length(q[:-1], q[1:], rho))) == pytest.approx(fine.length, rel=1e-9)
+
+
 @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(n=st.integers(3, 6), side=st.floats(1.5, 12.0), seed=st.integers(0, 10_000),
        closed=st.booleans())
