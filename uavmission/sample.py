@@ -75,6 +75,8 @@ class Waypoints:
       distance the waypoint polyline can leave the planned path.
     * ``approach_m``: how far from each turn the straights got waypoints
       (:func:`approach_stations`; 0: a straight's end only); the mission's lead-in gets them too.
+      When the budget let only the sharpest turns have them (a warning says so), this is the
+      reach those got; the other turn ends have none.
     * ``warnings``: human-readable notes (tolerance relaxed to fit, ...).
     """
 
