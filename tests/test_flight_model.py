@@ -262,9 +262,11 @@ def test_a_log_read_back_before_the_home_was_set_takes_the_home_the_vehicle_repo
     assert mission.home.lat_deg == pytest.approx(hp.latitude / 1e7, abs=1e-9)
     assert mission.home.lon_deg == pytest.approx(hp.longitude / 1e7, abs=1e-9)
     assert mission.home.alt_amsl_m == pytest.approx(hp.altitude / 1000.0, abs=1e-6)
-    assert "from the log's HOME_POSITION" in notes[0]
-    # the flight it came from (``bench flight`` cell random-2 / plane / calm, launched on 164.1 deg):
-    # SITL flew these closest approaches to the eight targets (GLOBAL_POSITION_INT, sitl/README.md)
+    assert "from the log's HOME_POSITION" in notes[1]
+    # SITL was started facing 164.1 deg (its --home yaw) and ArduPlane took off on it
+    assert mission.meta["launch_course_deg"] == pytest.approx(164.1, abs=0.3)
+    # the flight it came from (``bench flight`` cell random-2 / plane / calm), flown from the
+    # log's launch course: SITL flew these closest approaches to the eight targets (GLOBAL_POSITION_INT, sitl/README.md)
     flown = [0.29, 0.14, 0.06, 0.40, 0.26, 0.52, 0.31, 0.10]
     import json
     from uavmission.bench.flight import target_set
@@ -273,8 +275,10 @@ def test_a_log_read_back_before_the_home_was_set_takes_the_home_the_vehicle_repo
     csv.write_text("lat,lon\n" + "".join(f"{a:.9f},{b:.9f}\n" for a, b in zip(targets.lat_deg, targets.lon_deg)))
     parm = ROOT / "uavmission" / "data" / "arduplane_sitl.parm"
     assert main(["validate", str(READBACK), "--predict", "--vehicle-params", str(parm), "--targets", str(csv),
-                 "--takeoff-heading", "164.1", "--json"]) == 0
-    rows = json.loads(capsys.readouterr().out)["prediction"]["targets"]
+                 "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)["prediction"]
+    assert doc["takeoff_heading"]["source"] == "the log"
+    rows = doc["targets"]
     assert len(rows) == 8
     assert all(abs(r["miss_m"] - f) < 1.5 for r, f in zip(rows, flown)), [r["miss_m"] for r in rows]
 

@@ -70,7 +70,8 @@ def register(sub) -> None:
                         "logic (docs/flight.md) and report the predicted misses per target (--targets, else per "
                         "waypoint), where each is reached, and the deviation")
     p.add_argument("--takeoff-heading", type=_finite, metavar="DEG",
-                   help="--predict: the launch heading, compass degrees (default: towards the first waypoint)")
+                   help="--predict: the launch heading, compass degrees (default: a tlog's own take-off course, else "
+                        "towards the first waypoint)")
     p.add_argument("--home", metavar="LAT,LON[,ALT]",
                    help="--predict: the vehicle's home (degrees, metres AMSL, default 0), for a mission that "
                         "carries none or to fly it from another; ArduPlane takes off and returns there")
@@ -178,7 +179,10 @@ def _predict(args, given: dict, targets, params, wind: float, wind_from) -> dict
     if wind and wind_from is None:
         raise InputError("--predict flies one wind: give its direction too (--wind SPEED@FROM_DEG)")
     model = FlightModel.from_vehicle(vehicle, altitude_amsl_m=mission_altitude_amsl_m(mission))
-    pred = predict(mission, model, takeoff_heading_deg=args.takeoff_heading)
+    launch, launch_source = args.takeoff_heading, "--takeoff-heading"
+    if launch is None and mission.meta.get("launch_course_deg") is not None:
+        launch, launch_source = float(mission.meta["launch_course_deg"]), "the log"
+    pred = predict(mission, model, takeoff_heading_deg=launch)
     if targets is not None:
         lat, lon, names = targets.lat_deg, targets.lon_deg, targets.names
     else:
@@ -192,6 +196,7 @@ def _predict(args, given: dict, targets, params, wind: float, wind_from) -> dict
     out["parameters"] = [{"name": p.name, "value": p.value, "source": p.source} for p in vehicle.param_sources()]
     out["wind"] = {"speed_mps": wind, "from_deg": wind_from}
     out["true_airspeed_mps"] = model.true_airspeed_mps
+    out["takeoff_heading"] = None if launch is None else {"deg": launch, "source": launch_source}
     return out
 
 
@@ -200,7 +205,9 @@ def format_prediction(p: dict) -> str:
     params = ", ".join(f"{q['name']} {q['value']:g} ({q['source']})" for q in p["parameters"])
     lines.append(f"  aircraft: {params}; true airspeed {p['true_airspeed_mps']:.1f} m/s"
                  + (f"; wind {p['wind']['speed_mps']:g} m/s from {p['wind']['from_deg']:g} deg"
-                    if p["wind"]["speed_mps"] else ""))
+                    if p["wind"]["speed_mps"] else "")
+                 + (f"; launched on {p['takeoff_heading']['deg']:g} deg ({p['takeoff_heading']['source']})"
+                    if p.get("takeoff_heading") else "; launched towards the first waypoint"))
     lines.append(f"  {'target':<16} {'miss m':>7} {'item':>5} {'reached m from it':>18}")
     for r in p["targets"]:
         reached = "-" if r["reached_from_target_m"] is None else f"{r['reached_from_target_m']:.1f}"

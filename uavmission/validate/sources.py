@@ -9,7 +9,7 @@ structural findings.
 from __future__ import annotations
 
 import os
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from ..errors import InputError
@@ -114,35 +114,66 @@ def _load_tlog(path: Path, source: str) -> tuple[Mission, list[Finding], list[st
         if h.x or h.y:
             m = Mission(items=m.items, firmware=m.firmware, home=Home(h.lat_deg, h.lon_deg, h.z), fence=m.fence,
                         rally=m.rally, meta=m.meta)
-    if firmware == "ardupilot" and m.home is None:
-        # read back before the vehicle had a home (item 0 empty): the home it reported later
-        found = _logged_home(path, t.vehicle)
-        if found is not None:
-            m = replace(m, home=found[0])
-            note += (f"; home {found[0].lat_deg:.7f}, {found[0].lon_deg:.7f}, {found[0].alt_amsl_m:.1f} m from the "
-                     f"log's HOME_POSITION ({found[1]} s into the log; item 0 was empty)")
-    return m, [], [note]
+    notes = [note]
+    if firmware == "ardupilot":
+        start = _logged_start(path, t.vehicle)
+        if m.home is None and start.home is not None:
+            # read back before the vehicle had a home (item 0 empty): the home it reported later
+            h = start.home
+            m = replace(m, home=h)
+            notes.append(f"home {h.lat_deg:.7f}, {h.lon_deg:.7f}, {h.alt_amsl_m:.1f} m from the log's HOME_POSITION "
+                         f"({start.home_s} s into the log; item 0 was empty)")
+        if start.launch_course_deg is not None:
+            m = replace(m, meta={**m.meta, "launch_course_deg": start.launch_course_deg})
+            notes.append(f"launched on {start.launch_course_deg:.1f} deg (the course over the ground when it first "
+                         f"flew {LAUNCH_SPEED_MPS:g} m/s after arming, {start.launch_s} s into the log)")
+    return m, [], notes
 
 
-def _logged_home(path: Path, vehicle):
-    """(Home, seconds into the log) of the vehicle's last HOME_POSITION with a position, or None:
-    ArduPilot resets its home when it arms, so the last one is where the flight started."""
+#: ground speed (m/s) at which a logged take-off's course is read: past the launch, before any turn
+LAUNCH_SPEED_MPS = 8.0
+
+
+@dataclass(frozen=True)
+class _Start:
+    home: object = None          # Home of the last HOME_POSITION with a position
+    home_s: int = 0
+    launch_course_deg: float | None = None
+    launch_s: int = 0
+
+
+def _logged_start(path: Path, vehicle) -> _Start:
+    """Where and how the logged flight began: the vehicle's last HOME_POSITION (ArduPilot resets
+    its home when it arms, so the last one is where the flight started) and its course over the
+    ground (GLOBAL_POSITION_INT, compass degrees) when it first reached ``LAUNCH_SPEED_MPS``
+    after arming (ArduPlane climbs out holding the course it took off on)."""
+    import math
+
     from ..formats.tlog import read_tlog
     from ..mission import Home
-    last = None
+    home = None
+    launch = None
+    armed = False
     t_first = None
     try:
         for t_us, msg in read_tlog(path):
             t_first = t_us if t_first is None else t_first
-            if msg.get_type() == "HOME_POSITION" and (msg.get_srcSystem(), msg.get_srcComponent()) == vehicle \
-                    and (msg.latitude or msg.longitude):
-                last = (msg.latitude, msg.longitude, msg.altitude, t_us)
+            if (msg.get_srcSystem(), msg.get_srcComponent()) != vehicle:
+                continue
+            typ = msg.get_type()
+            if typ == "HOME_POSITION" and (msg.latitude or msg.longitude):
+                home = (Home(msg.latitude / 1e7, msg.longitude / 1e7, msg.altitude / 1000.0), t_us)
+            elif typ == "HEARTBEAT":
+                armed = armed or bool(msg.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
+            elif typ == "GLOBAL_POSITION_INT" and armed and launch is None \
+                    and math.hypot(msg.vx, msg.vy) >= 100.0 * LAUNCH_SPEED_MPS:
+                launch = (math.degrees(math.atan2(msg.vy, msg.vx)) % 360.0, t_us)
     except Exception:  # noqa: BLE001 -- the transfers were read; a damaged tail only ends the search
         pass
-    if last is None:
-        return None
-    lat, lon, alt_mm, t_us = last
-    return Home(lat / 1e7, lon / 1e7, alt_mm / 1000.0), round((t_us - t_first) / 1e6)
+    return _Start(home=None if home is None else home[0],
+                  home_s=0 if home is None else round((home[1] - t_first) / 1e6),
+                  launch_course_deg=None if launch is None else round(launch[0], 1),
+                  launch_s=0 if launch is None else round((launch[1] - t_first) / 1e6))
 
 
 def _tlog_firmware(path: Path, transfer) -> str:
