@@ -278,9 +278,37 @@ def test_a_log_read_back_before_the_home_was_set_takes_the_home_the_vehicle_repo
                  "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)["prediction"]
     assert doc["takeoff_heading"]["source"] == "the log"
+    # SITL blew no wind: its estimate (~0.2 m/s) is flown as calm air
+    assert doc["wind"]["speed_mps"] == 0 and "under 1 m/s" in doc["wind"]["source"]
     rows = doc["targets"]
     assert len(rows) == 8
     assert all(abs(r["miss_m"] - f) < 1.5 for r, f in zip(rows, flown)), [r["miss_m"] for r in rows]
+
+
+def test_a_windy_flight_log_is_predicted_with_the_wind_the_vehicle_estimated(tmp_path, capsys):
+    # bench flight random-3 / plane, SITL blowing 8 m/s from 240 deg (SIM_WIND_SPD / SIM_WIND_DIR);
+    # SITL flew the eight targets at these closest approaches (tests/fixtures/sitl/README.md)
+    import json
+    from uavmission.bench.flight import target_set
+    from uavmission.validate import load_mission_file
+    log = FIXTURES / "sitl" / "arduplane_wind_8_from_240.tlog"
+    flown = [0.18, 0.61, 0.37, 0.06, 0.17, 0.85, 0.94, 0.19]
+    mission, _, _ = load_mission_file(log)
+    speed, from_deg = mission.meta["logged_wind"]
+    assert abs(speed - 8.0) < 0.5 and abs((from_deg - 240.0 + 180.0) % 360.0 - 180.0) < 5.0
+    assert mission.meta["launch_course_deg"] == pytest.approx(195.7, abs=0.3)     # SITL's start yaw
+    targets, _ = target_set("random-3")
+    csv = tmp_path / "targets.csv"
+    csv.write_text("lat,lon\n" + "".join(f"{a:.9f},{b:.9f}\n" for a, b in zip(targets.lat_deg, targets.lon_deg)))
+    parm = ROOT / "uavmission" / "data" / "arduplane_sitl.parm"
+    assert main(["validate", str(log), "--predict", "--vehicle-params", str(parm), "--targets", str(csv),
+                 "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)["prediction"]
+    assert doc["wind"]["source"] == "the log's WIND" and doc["wind"]["speed_mps"] == pytest.approx(speed)
+    assert all(abs(r["miss_m"] - f) < 1.5 for r, f in zip(doc["targets"], flown)), doc["targets"]
+    # --wind wins over the log's
+    assert main(["validate", str(log), "--predict", "--vehicle-params", str(parm), "--wind", "0", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["prediction"]["wind"]["speed_mps"] == 0
 
 
 def test_validate_predict_flies_from_the_home_given(tmp_path, capsys):

@@ -144,6 +144,11 @@ def run(args) -> int:
     return report.exit_code
 
 
+#: a flight log's wind estimate below this (m/s) is flown as calm air: ArduPlane SITL's read
+#: 0.16-0.59 m/s in calm air, and flying that made the prediction worse (zig-zag: 0.7 -> 1.7 m)
+LOGGED_WIND_MIN_MPS = 1.0
+
+
 def _predict(args, given: dict, targets, params, wind: float, wind_from) -> dict:
     """The flight model's prediction of the file's mission (see docs/flight.md)."""
     from ..errors import InputError
@@ -167,6 +172,14 @@ def _predict(args, given: dict, targets, params, wind: float, wind_from) -> dict
     elif mission.home is None and not (mission.items and (mission.items[0].x or mission.items[0].y)):
         raise InputError(f"{args.file}: --predict needs the vehicle's home and item 0 holds none: give --home "
                          "LAT,LON[,ALT]")
+    wind_source = "--wind" if wind else None
+    logged = mission.meta.get("logged_wind")
+    if args.wind is None and logged is not None:
+        if float(logged[0]) >= LOGGED_WIND_MIN_MPS:
+            wind, wind_from = (float(v) for v in logged)
+            wind_source = "the log's WIND"
+        else:
+            wind_source = f"the log's WIND {float(logged[0]):g} m/s is under {LOGGED_WIND_MIN_MPS:g} m/s"
     speed = given["airspeed"]
     if speed is None and not (params and "AIRSPEED_CRUISE" in params):
         speed = mission.cruise_speed_mps
@@ -194,7 +207,7 @@ def _predict(args, given: dict, targets, params, wind: float, wind_from) -> dict
         raise InputError(f"{args.file}: no waypoints or targets to predict the misses of")
     out = target_rows(pred, mission, lat, lon, names)
     out["parameters"] = [{"name": p.name, "value": p.value, "source": p.source} for p in vehicle.param_sources()]
-    out["wind"] = {"speed_mps": wind, "from_deg": wind_from}
+    out["wind"] = {"speed_mps": wind, "from_deg": wind_from, "source": wind_source}
     out["true_airspeed_mps"] = model.true_airspeed_mps
     out["takeoff_heading"] = None if launch is None else {"deg": launch, "source": launch_source}
     return out
@@ -205,7 +218,9 @@ def format_prediction(p: dict) -> str:
     params = ", ".join(f"{q['name']} {q['value']:g} ({q['source']})" for q in p["parameters"])
     lines.append(f"  aircraft: {params}; true airspeed {p['true_airspeed_mps']:.1f} m/s"
                  + (f"; wind {p['wind']['speed_mps']:g} m/s from {p['wind']['from_deg']:g} deg"
-                    if p["wind"]["speed_mps"] else "")
+                    + (f" ({p['wind']['source']})" if p["wind"].get("source") else "")
+                    if p["wind"]["speed_mps"] else
+                    (f"; calm air ({p['wind']['source']})" if p["wind"].get("source") else ""))
                  + (f"; launched on {p['takeoff_heading']['deg']:g} deg ({p['takeoff_heading']['source']})"
                     if p.get("takeoff_heading") else "; launched towards the first waypoint"))
     lines.append(f"  {'target':<16} {'miss m':>7} {'item':>5} {'reached m from it':>18}")

@@ -127,6 +127,10 @@ def _load_tlog(path: Path, source: str) -> tuple[Mission, list[Finding], list[st
             m = replace(m, meta={**m.meta, "launch_course_deg": start.launch_course_deg})
             notes.append(f"launched on {start.launch_course_deg:.1f} deg (the course over the ground when it first "
                          f"flew {LAUNCH_SPEED_MPS:g} m/s after arming, {start.launch_s} s into the log)")
+        if start.wind is not None:
+            m = replace(m, meta={**m.meta, "logged_wind": start.wind})
+            notes.append(f"wind {start.wind[0]:.1f} m/s from {start.wind[1]:.0f} deg (the vehicle's "
+                         f"{start.wind_samples} WIND estimates after the launch: median speed, mean direction)")
     return m, [], notes
 
 
@@ -140,14 +144,19 @@ class _Start:
     home_s: int = 0
     launch_course_deg: float | None = None
     launch_s: int = 0
+    wind: tuple[float, float] | None = None     # m/s, compass degrees it blows from
+    wind_samples: int = 0
 
 
 def _logged_start(path: Path, vehicle) -> _Start:
     """Where and how the logged flight began: the vehicle's last HOME_POSITION (ArduPilot resets
     its home when it arms, so the last one is where the flight started) and its course over the
     ground (GLOBAL_POSITION_INT, compass degrees) when it first reached ``LAUNCH_SPEED_MPS``
-    after arming (ArduPlane climbs out holding the course it took off on)."""
+    after arming (ArduPlane climbs out holding the course it took off on); its WIND estimates
+    (ArduPilot: speed, the direction it blows from) after that: the median speed (the estimate
+    starts at 0 and takes a while to settle) and the direction of their vector sum."""
     import math
+    import statistics
 
     from ..formats.tlog import read_tlog
     from ..mission import Home
@@ -155,6 +164,8 @@ def _logged_start(path: Path, vehicle) -> _Start:
     launch = None
     armed = False
     t_first = None
+    wind_n = wind_e = 0.0
+    speeds: list[float] = []
     try:
         for t_us, msg in read_tlog(path):
             t_first = t_us if t_first is None else t_first
@@ -168,12 +179,20 @@ def _logged_start(path: Path, vehicle) -> _Start:
             elif typ == "GLOBAL_POSITION_INT" and armed and launch is None \
                     and math.hypot(msg.vx, msg.vy) >= 100.0 * LAUNCH_SPEED_MPS:
                 launch = (math.degrees(math.atan2(msg.vy, msg.vx)) % 360.0, t_us)
+            elif typ == "WIND" and launch is not None and math.isfinite(msg.speed) and math.isfinite(msg.direction):
+                d = math.radians(msg.direction)
+                wind_n += msg.speed * math.cos(d)
+                wind_e += msg.speed * math.sin(d)
+                speeds.append(float(msg.speed))
     except Exception:  # noqa: BLE001 -- the transfers were read; a damaged tail only ends the search
         pass
     return _Start(home=None if home is None else home[0],
                   home_s=0 if home is None else round((home[1] - t_first) / 1e6),
                   launch_course_deg=None if launch is None else round(launch[0], 1),
-                  launch_s=0 if launch is None else round((launch[1] - t_first) / 1e6))
+                  launch_s=0 if launch is None else round((launch[1] - t_first) / 1e6),
+                  wind=None if not speeds else (round(statistics.median(speeds), 2),
+                                                round(math.degrees(math.atan2(wind_e, wind_n)) % 360.0, 1)),
+                  wind_samples=len(speeds))
 
 
 def _tlog_firmware(path: Path, transfer) -> str:
