@@ -309,6 +309,21 @@ def test_a_windy_flight_log_is_predicted_with_the_wind_the_vehicle_estimated(tmp
     # --wind wins over the log's
     assert main(["validate", str(log), "--predict", "--vehicle-params", str(parm), "--wind", "0", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["prediction"]["wind"]["speed_mps"] == 0
+    # the same log without the heartbeats before the arming (a log that starts armed): no take-off in it
+    import struct
+    from uavmission.formats.tlog import read_tlog
+    cut = tmp_path / "armed.tlog"
+    with open(cut, "wb") as f:
+        armed = False
+        for t_us, msg in read_tlog(log):
+            if msg.get_type() == "HEARTBEAT" and msg.get_srcSystem() == 1:
+                armed = armed or bool(msg.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED)
+                if not armed:
+                    continue
+            f.write(struct.pack(">Q", t_us) + msg.get_msgbuf())
+    cut_mission, _, _ = load_mission_file(cut)
+    assert len(cut_mission.items) == len(mission.items)
+    assert "launch_course_deg" not in cut_mission.meta and "logged_wind" not in cut_mission.meta
 
 
 def test_validate_predict_flies_from_the_home_given(tmp_path, capsys):

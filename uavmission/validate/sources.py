@@ -152,7 +152,8 @@ def _logged_start(path: Path, vehicle) -> _Start:
     """Where and how the logged flight began: the vehicle's last HOME_POSITION (ArduPilot resets
     its home when it arms, so the last one is where the flight started) and its course over the
     ground (GLOBAL_POSITION_INT, compass degrees) when it first reached ``LAUNCH_SPEED_MPS``
-    after arming (ArduPlane climbs out holding the course it took off on); its WIND estimates
+    after the first arming in the log (ArduPlane climbs out holding the course it took off on;
+    a log that starts armed has no launch in it); its WIND estimates
     (ArduPilot: speed, the direction it blows from) after that: the median speed (the estimate
     starts at 0 and takes a while to settle) and the direction of their vector sum."""
     import math
@@ -162,7 +163,7 @@ def _logged_start(path: Path, vehicle) -> _Start:
     from ..mission import Home
     home = None
     launch = None
-    armed = False
+    armed = disarmed_seen = False
     t_first = None
     wind_n = wind_e = 0.0
     speeds: list[float] = []
@@ -175,7 +176,10 @@ def _logged_start(path: Path, vehicle) -> _Start:
             if typ == "HOME_POSITION" and (msg.latitude or msg.longitude):
                 home = (Home(msg.latitude / 1e7, msg.longitude / 1e7, msg.altitude / 1000.0), t_us)
             elif typ == "HEARTBEAT":
-                armed = armed or bool(msg.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
+                now = bool(msg.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
+                # an arming seen in the log (one that starts in the air has no take-off in it)
+                armed = armed or (now and disarmed_seen)
+                disarmed_seen = disarmed_seen or not now
             elif typ == "GLOBAL_POSITION_INT" and armed and launch is None \
                     and math.hypot(msg.vx, msg.vy) >= 100.0 * LAUNCH_SPEED_MPS:
                 launch = (math.degrees(math.atan2(msg.vy, msg.vx)) % 360.0, t_us)

@@ -46,11 +46,11 @@ class OrderBudget:
 
     * ``grid``: candidate headings per target in the first generalized TSP;
     * ``restarts``: generalized-TSP restarts from the best tour (its headings added);
-    * ``gtsp_nodes``: on dense instances (``DENSE_NEAREST_RHO``), after the local search,
-      while the tour gets shorter, the generalized TSP
-      again with twice the headings (the best tour's added), as long as targets x headings
-      stays within this many nodes; a shorter order found goes through the local search too
-      (dense instances, targets closer than the turn radius, need the finer heading choice);
+    * ``gtsp_nodes``: on dense instances (``DENSE_NEAREST_RHO``), after the local search and
+      while the tour gets shorter, the generalized TSP again with twice the headings (the best
+      tour's added), as long as targets x headings stays within this many nodes; a shorter
+      order found goes through the local search too (targets closer than the turn radius
+      need the finer heading choice);
     * ``lkh_runs`` / ``lkh_trials``: LKH runs and trials per run (None: LKH's default, n);
     * ``search_grid`` / ``search_sweeps`` / ``search_near``: headings per target, sweeps and
       neighbours of the local search over orders (2-opt, or-opt) on the heading-grid DP;
