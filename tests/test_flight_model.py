@@ -252,6 +252,20 @@ def _last_home_position(path):
     return last
 
 
+def _predict_log(log, target_set_name, tmp_path, capsys, *extra):
+    """``validate LOG --predict`` with SITL's plane.parm and the ``bench flight`` target set: the
+    JSON prediction."""
+    import json
+    from uavmission.bench.flight import target_set
+    targets, _ = target_set(target_set_name)
+    csv = tmp_path / "targets.csv"
+    csv.write_text("lat,lon\n" + "".join(f"{a:.9f},{b:.9f}\n" for a, b in zip(targets.lat_deg, targets.lon_deg)))
+    parm = ROOT / "uavmission" / "data" / "arduplane_sitl.parm"
+    assert main(["validate", str(log), "--predict", "--vehicle-params", str(parm), "--targets", str(csv),
+                 "--json", *extra]) == 0
+    return json.loads(capsys.readouterr().out)["prediction"]
+
+
 def test_a_log_read_back_before_the_home_was_set_takes_the_home_the_vehicle_reported(tmp_path, capsys):
     # ArduPlane SITL answered the download with an empty item 0 (home not yet set); it sent
     # HOME_POSITION later: the prediction flies from there
@@ -265,18 +279,10 @@ def test_a_log_read_back_before_the_home_was_set_takes_the_home_the_vehicle_repo
     assert "from the log's HOME_POSITION" in notes[1]
     # SITL was started facing 164.1 deg (its --home yaw) and ArduPlane took off on it
     assert mission.meta["launch_course_deg"] == pytest.approx(164.1, abs=0.3)
-    # the flight it came from (``bench flight`` cell random-2 / plane / calm), flown from the
-    # log's launch course: SITL flew these closest approaches to the eight targets (GLOBAL_POSITION_INT, sitl/README.md)
+    # the flight it came from (``bench flight`` cell random-2 / plane / calm), flown from the log's
+    # launch course: SITL flew these closest approaches to the eight targets (sitl/README.md)
     flown = [0.29, 0.14, 0.06, 0.40, 0.26, 0.52, 0.31, 0.10]
-    import json
-    from uavmission.bench.flight import target_set
-    targets, _ = target_set("random-2")
-    csv = tmp_path / "targets.csv"
-    csv.write_text("lat,lon\n" + "".join(f"{a:.9f},{b:.9f}\n" for a, b in zip(targets.lat_deg, targets.lon_deg)))
-    parm = ROOT / "uavmission" / "data" / "arduplane_sitl.parm"
-    assert main(["validate", str(READBACK), "--predict", "--vehicle-params", str(parm), "--targets", str(csv),
-                 "--json"]) == 0
-    doc = json.loads(capsys.readouterr().out)["prediction"]
+    doc = _predict_log(READBACK, "random-2", tmp_path, capsys)
     assert doc["takeoff_heading"]["source"] == "the log"
     # SITL blew no wind: its estimate (~0.2 m/s) is flown as calm air
     assert doc["wind"]["speed_mps"] == 0 and "under 1 m/s" in doc["wind"]["source"]
@@ -288,8 +294,6 @@ def test_a_log_read_back_before_the_home_was_set_takes_the_home_the_vehicle_repo
 def test_a_windy_flight_log_is_predicted_with_the_wind_the_vehicle_estimated(tmp_path, capsys):
     # bench flight random-3 / plane, SITL blowing 8 m/s from 240 deg (SIM_WIND_SPD / SIM_WIND_DIR);
     # SITL flew the eight targets at these closest approaches (tests/fixtures/sitl/README.md)
-    import json
-    from uavmission.bench.flight import target_set
     from uavmission.validate import load_mission_file
     log = FIXTURES / "sitl" / "arduplane_wind_8_from_240.tlog"
     flown = [0.18, 0.61, 0.37, 0.06, 0.17, 0.85, 0.94, 0.19]
@@ -297,18 +301,11 @@ def test_a_windy_flight_log_is_predicted_with_the_wind_the_vehicle_estimated(tmp
     speed, from_deg = mission.meta["logged_wind"]
     assert abs(speed - 8.0) < 0.5 and abs((from_deg - 240.0 + 180.0) % 360.0 - 180.0) < 5.0
     assert mission.meta["launch_course_deg"] == pytest.approx(195.7, abs=0.3)     # SITL's start yaw
-    targets, _ = target_set("random-3")
-    csv = tmp_path / "targets.csv"
-    csv.write_text("lat,lon\n" + "".join(f"{a:.9f},{b:.9f}\n" for a, b in zip(targets.lat_deg, targets.lon_deg)))
-    parm = ROOT / "uavmission" / "data" / "arduplane_sitl.parm"
-    assert main(["validate", str(log), "--predict", "--vehicle-params", str(parm), "--targets", str(csv),
-                 "--json"]) == 0
-    doc = json.loads(capsys.readouterr().out)["prediction"]
+    doc = _predict_log(log, "random-3", tmp_path, capsys)
     assert doc["wind"]["source"] == "the log's WIND" and doc["wind"]["speed_mps"] == pytest.approx(speed)
     assert all(abs(r["miss_m"] - f) < 1.5 for r, f in zip(doc["targets"], flown)), doc["targets"]
     # --wind wins over the log's
-    assert main(["validate", str(log), "--predict", "--vehicle-params", str(parm), "--wind", "0", "--json"]) == 0
-    assert json.loads(capsys.readouterr().out)["prediction"]["wind"]["speed_mps"] == 0
+    assert _predict_log(log, "random-3", tmp_path, capsys, "--wind", "0")["wind"]["speed_mps"] == 0
     # the same log without the heartbeats before the arming (a log that starts armed): no take-off in it
     import struct
     from uavmission.formats.tlog import read_tlog
