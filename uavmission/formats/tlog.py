@@ -11,7 +11,9 @@ MAVLink frame (v1 or v2, signature included when signed).
 * :func:`read_tlog` iterates ``(t_us, message)`` pairs.
 * :func:`mission_transfers` recovers the mission micro-service exchanges
   (uploads and downloads, any mission type) from a log: who sent the items to
-  whom, the items in ``seq`` order, and the final MISSION_ACK result.
+  whom, the items in ``seq`` order, and the final MISSION_ACK result;
+  :func:`mission_log` adds, in the same pass, how each vehicle's flight began
+  (:class:`FlightStart`: home, launch course, wind).
 """
 
 from __future__ import annotations
@@ -31,8 +33,8 @@ from ..mission import MissionItem
 
 _STAMP = struct.Struct(">Q")
 
-__all__ = ["TlogWriter", "attach_tlog", "read_tlog", "MissionTransfer", "mission_transfers",
-           "last_complete_mission"]
+__all__ = ["TlogWriter", "attach_tlog", "read_tlog", "MissionTransfer", "mission_transfers", "mission_log",
+           "FlightStart", "LAUNCH_SPEED_MPS", "last_complete_mission"]
 
 
 class TlogWriter:
@@ -177,6 +179,95 @@ class _Open:
         self.items: dict[int, MissionItem] = {}
 
 
+#: ground speed (m/s) at which a logged take-off's course is read: past the launch, before any turn
+LAUNCH_SPEED_MPS = 8.0
+
+
+@dataclass(frozen=True)
+class FlightStart:
+    """How one vehicle's logged flight began (None where the log does not say).
+
+    ``home``: (lat deg, lon deg, alt m AMSL) of its last HOME_POSITION with a position
+    (ArduPilot resets its home when it arms, so the last one is where the flight started);
+    ``launch_course_deg``: its course over the ground (GLOBAL_POSITION_INT, compass degrees)
+    when it first reached ``LAUNCH_SPEED_MPS`` after the first arming in the log (ArduPlane
+    climbs out holding the course it took off on; a log that starts armed has no launch in
+    it); ``wind``: (m/s, compass degrees it blows from) of its WIND estimates after that, the
+    median speed (the estimate starts at 0 and takes a while to settle) and the direction of
+    their vector sum. ``*_s``: seconds into the log (receive time).
+    """
+
+    home: tuple[float, float, float] | None = None
+    home_s: int = 0
+    launch_course_deg: float | None = None
+    launch_s: int = 0
+    wind: tuple[float, float] | None = None
+    wind_samples: int = 0
+
+
+class _StartReader:
+    """Collects :class:`FlightStart` per sending (system, component) from the messages fed."""
+
+    def __init__(self):
+        self.t_first = None
+        self.by: dict[tuple[int, int], dict] = {}
+
+    def feed(self, t_us: int, msg) -> None:
+        import math
+
+        self.t_first = t_us if self.t_first is None else self.t_first
+        typ = msg.get_type()
+        if typ not in ("HOME_POSITION", "HEARTBEAT", "GLOBAL_POSITION_INT", "WIND"):
+            return
+        v = self.by.setdefault((msg.get_srcSystem(), msg.get_srcComponent()),
+                               {"home": None, "armed": False, "disarmed_seen": False, "launch": None,
+                                "wind_n": 0.0, "wind_e": 0.0, "speeds": []})
+        if typ == "HOME_POSITION" and (msg.latitude or msg.longitude):
+            v["home"] = ((msg.latitude / 1e7, msg.longitude / 1e7, msg.altitude / 1000.0), t_us)
+        elif typ == "HEARTBEAT":
+            now = bool(msg.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
+            # an arming seen in the log (one that starts in the air has no take-off in it)
+            v["armed"] = v["armed"] or (now and v["disarmed_seen"])
+            v["disarmed_seen"] = v["disarmed_seen"] or not now
+        elif typ == "GLOBAL_POSITION_INT" and v["armed"] and v["launch"] is None \
+                and math.hypot(msg.vx, msg.vy) >= 100.0 * LAUNCH_SPEED_MPS:
+            v["launch"] = (math.degrees(math.atan2(msg.vy, msg.vx)) % 360.0, t_us)
+        elif typ == "WIND" and v["launch"] is not None and math.isfinite(msg.speed) \
+                and math.isfinite(msg.direction):
+            d = math.radians(msg.direction)
+            v["wind_n"] += msg.speed * math.cos(d)
+            v["wind_e"] += msg.speed * math.sin(d)
+            v["speeds"].append(float(msg.speed))
+
+    def of(self, addr: tuple[int, int]) -> FlightStart:
+        import math
+        import statistics
+
+        v = self.by.get(addr)
+        if v is None:
+            return FlightStart()
+        home, launch, speeds = v["home"], v["launch"], v["speeds"]
+
+        def secs(t_us):
+            return round((t_us - self.t_first) / 1e6)
+
+        return FlightStart(
+            home=None if home is None else home[0], home_s=0 if home is None else secs(home[1]),
+            launch_course_deg=None if launch is None else round(launch[0], 1),
+            launch_s=0 if launch is None else secs(launch[1]),
+            wind=None if not speeds else (round(statistics.median(speeds), 2),
+                                          round(math.degrees(math.atan2(v["wind_e"], v["wind_n"])) % 360.0, 1)),
+            wind_samples=len(speeds))
+
+
+def mission_log(path: str | os.PathLike) -> tuple[list[MissionTransfer], dict[tuple[int, int], FlightStart]]:
+    """In one pass over a tlog: :func:`mission_transfers` and each sender's :class:`FlightStart`
+    (keyed by (system, component))."""
+    starts = _StartReader()
+    transfers = _transfers(path, starts)
+    return transfers, {addr: starts.of(addr) for addr in starts.by}
+
+
 def mission_transfers(path: str | os.PathLike) -> list[MissionTransfer]:
     """All mission transfers in a tlog, in the order they started.
 
@@ -189,6 +280,10 @@ def mission_transfers(path: str | os.PathLike) -> list[MissionTransfer]:
     end of the log.
     Logs that hold only one direction (no requests) still yield the items.
     """
+    return _transfers(path, None)
+
+
+def _transfers(path, starts: _StartReader | None) -> list[MissionTransfer]:
     vehicles: set[tuple[int, int]] = set()
     gcs: set[tuple[int, int]] = set()
     open_: dict[tuple, _Open] = {}
@@ -201,6 +296,8 @@ def mission_transfers(path: str | os.PathLike) -> list[MissionTransfer]:
         return (sender_sys, receiver_sys, mtype)
 
     for t_us, msg in read_tlog(path):
+        if starts is not None:
+            starts.feed(t_us, msg)
         mtype_name = msg.get_type()
         if mtype_name == "HEARTBEAT":
             if msg.type == mavlink.MAV_TYPE_GCS or msg.autopilot == mavlink.MAV_AUTOPILOT_INVALID:

@@ -9,7 +9,7 @@ structural findings.
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from pathlib import Path
 
 from ..errors import InputError
@@ -77,9 +77,10 @@ def _looks_binary(data: bytes) -> bool:
 
 
 def _load_tlog(path: Path, source: str) -> tuple[Mission, list[Finding], list[str]]:
-    from ..formats.tlog import mission_transfers
+    from ..formats.tlog import LAUNCH_SPEED_MPS, FlightStart, mission_log
+    from ..mission import Home
     try:
-        transfers = mission_transfers(path)
+        transfers, starts = mission_log(path)
     except InputError:
         raise
     except Exception as exc:  # noqa: BLE001 -- pymavlink on garbage: unreadable, one line
@@ -109,17 +110,16 @@ def _load_tlog(path: Path, source: str) -> tuple[Mission, list[Finding], list[st
                 fence=fences[-1].items if fences else (), rally=rallies[-1].items if rallies else (),
                 meta={"format": "tlog", "home_item": firmware == "ardupilot", "transfer": k})
     if firmware == "ardupilot" and items and items[0].frame in (mavlink.MAV_FRAME_GLOBAL, mavlink.MAV_FRAME_GLOBAL_INT):
-        from ..mission import Home
         h = items[0]
         if h.x or h.y:
             m = Mission(items=m.items, firmware=m.firmware, home=Home(h.lat_deg, h.lon_deg, h.z), fence=m.fence,
                         rally=m.rally, meta=m.meta)
     notes = [note]
     if firmware == "ardupilot":
-        start = _logged_start(path, t.vehicle)
+        start = starts.get(t.vehicle, FlightStart())
         if m.home is None and start.home is not None:
             # read back before the vehicle had a home (item 0 empty): the home it reported later
-            h = start.home
+            h = Home(*start.home)
             m = replace(m, home=h)
             notes.append(f"home {h.lat_deg:.7f}, {h.lon_deg:.7f}, {h.alt_amsl_m:.1f} m from the log's HOME_POSITION "
                          f"({start.home_s} s into the log; item 0 was empty)")
@@ -132,71 +132,6 @@ def _load_tlog(path: Path, source: str) -> tuple[Mission, list[Finding], list[st
             notes.append(f"wind {start.wind[0]:.1f} m/s from {start.wind[1]:.0f} deg (the vehicle's "
                          f"{start.wind_samples} WIND estimates after the launch: median speed, mean direction)")
     return m, [], notes
-
-
-#: ground speed (m/s) at which a logged take-off's course is read: past the launch, before any turn
-LAUNCH_SPEED_MPS = 8.0
-
-
-@dataclass(frozen=True)
-class _Start:
-    home: object = None          # Home of the last HOME_POSITION with a position
-    home_s: int = 0
-    launch_course_deg: float | None = None
-    launch_s: int = 0
-    wind: tuple[float, float] | None = None     # m/s, compass degrees it blows from
-    wind_samples: int = 0
-
-
-def _logged_start(path: Path, vehicle) -> _Start:
-    """Where and how the logged flight began: the vehicle's last HOME_POSITION (ArduPilot resets
-    its home when it arms, so the last one is where the flight started) and its course over the
-    ground (GLOBAL_POSITION_INT, compass degrees) when it first reached ``LAUNCH_SPEED_MPS``
-    after the first arming in the log (ArduPlane climbs out holding the course it took off on;
-    a log that starts armed has no launch in it); its WIND estimates
-    (ArduPilot: speed, the direction it blows from) after that: the median speed (the estimate
-    starts at 0 and takes a while to settle) and the direction of their vector sum."""
-    import math
-    import statistics
-
-    from ..formats.tlog import read_tlog
-    from ..mission import Home
-    home = None
-    launch = None
-    armed = disarmed_seen = False
-    t_first = None
-    wind_n = wind_e = 0.0
-    speeds: list[float] = []
-    try:
-        for t_us, msg in read_tlog(path):
-            t_first = t_us if t_first is None else t_first
-            if (msg.get_srcSystem(), msg.get_srcComponent()) != vehicle:
-                continue
-            typ = msg.get_type()
-            if typ == "HOME_POSITION" and (msg.latitude or msg.longitude):
-                home = (Home(msg.latitude / 1e7, msg.longitude / 1e7, msg.altitude / 1000.0), t_us)
-            elif typ == "HEARTBEAT":
-                now = bool(msg.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
-                # an arming seen in the log (one that starts in the air has no take-off in it)
-                armed = armed or (now and disarmed_seen)
-                disarmed_seen = disarmed_seen or not now
-            elif typ == "GLOBAL_POSITION_INT" and armed and launch is None \
-                    and math.hypot(msg.vx, msg.vy) >= 100.0 * LAUNCH_SPEED_MPS:
-                launch = (math.degrees(math.atan2(msg.vy, msg.vx)) % 360.0, t_us)
-            elif typ == "WIND" and launch is not None and math.isfinite(msg.speed) and math.isfinite(msg.direction):
-                d = math.radians(msg.direction)
-                wind_n += msg.speed * math.cos(d)
-                wind_e += msg.speed * math.sin(d)
-                speeds.append(float(msg.speed))
-    except Exception:  # noqa: BLE001 -- the transfers were read; a damaged tail only ends the search
-        pass
-    return _Start(home=None if home is None else home[0],
-                  home_s=0 if home is None else round((home[1] - t_first) / 1e6),
-                  launch_course_deg=None if launch is None else round(launch[0], 1),
-                  launch_s=0 if launch is None else round((launch[1] - t_first) / 1e6),
-                  wind=None if not speeds else (round(statistics.median(speeds), 2),
-                                                round(math.degrees(math.atan2(wind_e, wind_n)) % 360.0, 1)),
-                  wind_samples=len(speeds))
 
 
 def _tlog_firmware(path: Path, transfer) -> str:
