@@ -170,6 +170,45 @@ def test_a_target_waypoint_is_reached_at_the_target():
     assert last.passed or last.distance_m <= 1.0, last
 
 
+def _wandering_track(rng, n):
+    """A track that doubles back and crosses itself (0.9 m steps), as a flown track can."""
+    turn = np.cumsum(rng.normal(0.0, 0.08, n))
+    return np.cumsum(0.9 * np.cos(turn)), np.cumsum(0.9 * np.sin(turn))
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_placement_nearest_point_searches_equal_a_plain_scan(seed):
+    """The placement's in-order nearest-point searches skip blocks of track by their bounding
+    boxes; they give what a scan of every sample in the window gives."""
+    from uavmission.flight.place import _boxes, _closest_samples, signed_offsets
+    rng = np.random.default_rng(seed)
+    tx, ty = _wandering_track(rng, int(rng.integers(40, 3000)))
+    n = int(rng.integers(1, 400))
+    pick = np.sort(rng.integers(0, len(tx), n))
+    sx, sy = tx[pick] + rng.normal(0, 6, n), ty[pick] + rng.normal(0, 6, n)
+    sh = rng.uniform(-math.pi, math.pi, n)
+    got = np.empty(n)
+    signed_offsets(sx, sy, sh, tx, ty, 0, got)
+    idx = np.empty(n, dtype=np.int64)
+    _closest_samples(sx, sy, tx, ty, _boxes(tx, ty), 0, idx)
+    want, want_idx, k, kp = np.empty(n), np.empty(n, dtype=np.int64), 0, 0
+    for j in range(n):
+        lo, hi = max(0, k - 20), min(len(tx) - 1, k + 600)
+        ax, ay = tx[lo:hi], ty[lo:hi]
+        vx, vy = tx[lo + 1:hi + 1] - ax, ty[lo + 1:hi + 1] - ay
+        u = np.clip(((sx[j] - ax) * vx + (sy[j] - ay) * vy) / np.maximum(vx * vx + vy * vy, 1e-300), 0, 1)
+        d = (ax + u * vx - sx[j]) ** 2 + (ay + u * vy - sy[j]) ** 2
+        i = int(np.argmin(d))
+        k = lo + i
+        side = math.cos(sh[j]) * (ay[i] + u[i] * vy[i] - sy[j]) - math.sin(sh[j]) * (ax[i] + u[i] * vx[i] - sx[j])
+        want[j] = math.copysign(math.sqrt(d[i]), side)
+        seg = np.hypot(tx[kp:kp + 600] - sx[j], ty[kp:kp + 600] - sy[j])
+        kp += int(np.argmin(seg))
+        want_idx[j] = kp
+    assert np.array_equal(got, want)
+    assert np.array_equal(idx, want_idx)
+
+
 def test_parameter_files_in_every_layout(tmp_path):
     sitl = read_param_file(ROOT / "uavmission" / "data" / "arduplane_sitl.parm")   # ArduPilot's own
     assert sitl["ROLL_LIMIT_DEG"].value == 65.0 and sitl["NAVL1_PERIOD"].value == 15.0

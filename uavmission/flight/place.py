@@ -48,10 +48,43 @@ HORIZON_S = 25.0
 BEND_SCALE_M = 14.0
 
 
+#: track samples per block of the nearest-point searches' bounding boxes
+_BLOCK = 16
+
+
 @njit(cache=True, nogil=True)
-def signed_offsets(sx, sy, sh, tx, ty, k_start, out):
-    """Signed distance (+ left of the path heading) from each station to the track polyline,
-    matched in order (each station searches from the previous match on, 600 samples ahead)."""
+def _block_boxes(tx, ty, out):
+    """Bounding box (min x, max x, min y, max y) of the track points of each block of _BLOCK
+    segments (block b: points b*_BLOCK .. (b+1)*_BLOCK, the segments' ends included)."""
+    m = tx.shape[0]
+    for b in range(out.shape[0]):
+        lo = b * _BLOCK
+        hi = min(lo + _BLOCK + 1, m)
+        x0, x1, y0, y1 = tx[lo], tx[lo], ty[lo], ty[lo]
+        for k in range(lo + 1, hi):
+            x0, x1 = min(x0, tx[k]), max(x1, tx[k])
+            y0, y1 = min(y0, ty[k]), max(y1, ty[k])
+        out[b, 0], out[b, 1], out[b, 2], out[b, 3] = x0, x1, y0, y1
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _box_d2(box, b, x, y):
+    """Squared distance from (x, y) to block b's box, a little less (every point of the
+    block's segments is at least this far, also after rounding)."""
+    dx = max(box[b, 0] - x, 0.0, x - box[b, 1])
+    dy = max(box[b, 2] - y, 0.0, y - box[b, 3])
+    return (dx * dx + dy * dy) * (1.0 - 1e-9) - 1e-12
+
+
+def _boxes(tx, ty):
+    m = tx.shape[0]
+    out = np.empty((max((m - 2) // _BLOCK + 1, 1), 4))
+    _block_boxes(tx, ty, out)
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _signed_offsets(sx, sy, sh, tx, ty, box, k_start, out):
     n = sx.shape[0]
     m = tx.shape[0]
     k0 = k_start
@@ -61,7 +94,12 @@ def signed_offsets(sx, sy, sh, tx, ty, k_start, out):
         bqx, bqy = tx[k0], ty[k0]
         lo = max(0, k0 - 20)
         hi = min(m - 1, k0 + 600)
-        for k in range(lo, hi):
+        k = lo
+        while k < hi:
+            b = k // _BLOCK
+            if _box_d2(box, b, sx[j], sy[j]) > best:    # nothing in this block is closer
+                k = (b + 1) * _BLOCK
+                continue
             vx, vy = tx[k + 1] - tx[k], ty[k + 1] - ty[k]
             l2 = vx * vx + vy * vy
             u = 0.0
@@ -71,9 +109,40 @@ def signed_offsets(sx, sy, sh, tx, ty, k_start, out):
             d = (qx - sx[j]) ** 2 + (qy - sy[j]) ** 2
             if d < best:
                 best, bk, bqx, bqy = d, k, qx, qy
+            k += 1
         k0 = bk
         cr = math.cos(sh[j]) * (bqy - sy[j]) - math.sin(sh[j]) * (bqx - sx[j])
         out[j] = math.copysign(math.sqrt(best), cr)
+
+
+def signed_offsets(sx, sy, sh, tx, ty, k_start, out):
+    """Signed distance (+ left of the path heading) from each station to the track polyline,
+    matched in order (each station searches from the previous match on, 600 samples ahead;
+    blocks of the track whose bounding box is farther than the best so far are skipped)."""
+    _signed_offsets(sx, sy, sh, tx, ty, _boxes(tx, ty), k_start, out)
+
+
+@njit(cache=True, nogil=True)
+def _closest_samples(sx, sy, tx, ty, box, k, out):
+    """For each station, the index of the closest track sample from the previous station's on
+    (600 samples ahead; the first of equals)."""
+    m = tx.shape[0]
+    for j in range(sx.shape[0]):
+        hi = min(m, k + 600)
+        best = math.inf
+        bk = k
+        i = k
+        while i < hi:
+            b = min(i, m - 2) // _BLOCK
+            if _box_d2(box, b, sx[j], sy[j]) > best * best:     # block b holds sample i on
+                i = max(b * _BLOCK + _BLOCK, i + 1)
+                continue
+            d = math.hypot(tx[i] - sx[j], ty[i] - sy[j])
+            if d < best:
+                best, bk = d, i
+            i += 1
+        k = bk
+        out[j] = k
 
 
 def path_stations(tour, step_m: float = STATION_M):
@@ -267,13 +336,10 @@ class Placement:
         tx, ty, tt = track[:, K.T_E], track[:, K.T_N], track[:, K.T_T]
         ok = np.flatnonzero(track[:, K.T_ITEM] >= self.first_nav - 1)
         k = int(ok[np.argmin(np.hypot(tx[ok] - self.sx[0], ty[ok] - self.sy[0]))]) if ok.size else 0
-        out = np.empty(len(self.sx))
-        for j in range(len(self.sx)):
-            hi = min(len(tx), k + 600)
-            seg = np.hypot(tx[k:hi] - self.sx[j], ty[k:hi] - self.sy[j])
-            k = k + int(np.argmin(seg)) if seg.size else k
-            out[j] = tt[k]
-        return np.maximum.accumulate(out)
+        tx, ty = tx.copy(), ty.copy()
+        idx = np.empty(len(self.sx), dtype=np.int64)
+        _closest_samples(self.sx, self.sy, tx, ty, _boxes(tx, ty), k, idx)
+        return np.maximum.accumulate(tt[idx])
 
     def solve(self, iterations: int = 8, lam: float = 1.0, progress=None, start=None, fixed=()):
         """(delta per free waypoint, metres; the final runs), from ``start`` (default: no move)
