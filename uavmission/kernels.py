@@ -268,11 +268,15 @@ def warm_up(groups=None, progress=None) -> float:
     return time.perf_counter() - t0
 
 
-def ensure_compiled(method: str = "optimal", stream=None) -> None:
+def ensure_compiled(method: str = "optimal", stream=None, *, flight: bool = True) -> None:
     """For the CLI: when the kernels planning with ``method`` needs are not compiled yet,
-    compile them now and say so on ``stream`` (stderr), with progress; silent when cached."""
+    compile them now and say so on ``stream`` (stderr), with progress; silent when cached.
+    ``flight=False``: the mission's waypoints are not placed for the flight model (its kernels
+    are left to whatever needs them later)."""
     check_cache()
     groups = NEEDS.get(method, tuple(_groups()))
+    if not flight:
+        groups = tuple(g for g in groups if g != "flight")
     if is_warm(groups):
         return
     out = sys.stderr if stream is None else stream
