@@ -170,6 +170,42 @@ def test_a_target_waypoint_is_reached_at_the_target():
     assert last.passed or last.distance_m <= 1.0, last
 
 
+def test_a_radius_the_model_flies_wide_is_widened_until_it_flies_over_the_targets(tmp_path, capsys):
+    """Four of zigzag_tight's targets (134 m apart) at an 80 m radius: even placed, the flight
+    model flies a target more than 2 m off, so `plan` plans again 1.25 times wider and says so;
+    `validate --predict` flies the written mission over every target within 2 m;
+    --keep-radius (widen_radius=False) keeps 80 m."""
+    import json
+    from uavmission.mission import MissionOptions
+    from uavmission.pipeline import plan_mission
+    from uavmission.sitl.scenario import load_scenario
+    t = load_scenario(ROOT / "sitl_scenarios" / "zigzag_tight.toml").targets
+    csv = tmp_path / "zigzag4.csv"
+    csv.write_text("lat,lon\n" + "".join(f"{a:.7f},{b:.7f}\n" for a, b in zip(t.lat_deg[:4], t.lon_deg[:4])))
+    parm = ROOT / "uavmission" / "data" / "arduplane_sitl.parm"
+    home = (HOME.lat_deg, HOME.lon_deg, HOME.alt_amsl_m)
+    v = VehicleModel.from_options("ardupilot", radius_m=80.0, params=read_param_file(parm))
+    kept = plan_mission(str(csv), v, MissionOptions(end="loiter", home=home, widen_radius=False))
+    pred = predict(kept.mission, FlightModel.from_vehicle(v, altitude_amsl_m=588.0))
+    assert kept.rho == 80.0 and "radius_search" not in kept.mission.meta
+    assert max(s.miss_m for s in pred.score(kept.targets.lat_deg, kept.targets.lon_deg).targets) > 2.0
+
+    out = tmp_path / "m.plan"
+    args = ["plan", str(csv), "--radius", "80", "--vehicle-params", str(parm), "--end", "loiter",
+            "--home", "47.397742,8.545594,488", "-o", str(out)]
+    assert main([*args, "--json"]) == 0
+    search = json.loads(capsys.readouterr().out)["radius_search"]
+    assert [r["turn_radius_m"] for r in search["tried"]] == [80.0, 100.0] and search["turn_radius_m"] == 100.0
+    assert search["tried"][0]["predicted_miss_max_m"] > 2.0 >= search["tried"][1]["predicted_miss_max_m"]
+    from uavmission.pipeline import radius_search_text
+    assert radius_search_text(search).startswith("turn radius widened 80 -> 100 m: at 80 m the flight model "
+                                                     "predicts a target missed by ")
+    assert main(["validate", str(out), "--predict", "--vehicle-params", str(parm), "--radius", "80",
+                 "--targets", str(csv), "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)["prediction"]["targets"]
+    assert len(rows) == 4 and max(r["miss_m"] for r in rows) <= 2.0
+
+
 def _wandering_track(rng, n):
     """A track that doubles back and crosses itself (0.9 m steps), as a flown track can."""
     turn = np.cumsum(rng.normal(0.0, 0.08, n))

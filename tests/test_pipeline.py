@@ -83,9 +83,10 @@ def test_reproduces_the_flown_mission(optimal80, flown):
 
 def test_defaults_with_the_flights_parameters():
     """--airspeed 22 with the parameters in force there (ROLL_LIMIT_DEG 65, NAVL1_PERIOD 15):
-    rho 79 m, param2 79 -- within 1 m of the flown 80/80."""
+    rho 79 m, param2 79 -- within 1 m of the flown 80/80 (the rule itself: the radius search,
+    which widens this approximate tour, is held off)."""
     pm = plan_mission(_recorded_targets(), _vehicle(airspeed_mps=22.0, bank_deg=65.0, l1_period_s=15.0),
-                      planner=APPROX)
+                      MissionOptions(widen_radius=False), planner=APPROX)
     assert pm.rho == 79.0 and pm.vehicle.limiting == "L1"
     from uavmission.sitl.compare import target_item_seqs
     tseqs = set(target_item_seqs(pm.mission, pm.targets.lat_deg, pm.targets.lon_deg))

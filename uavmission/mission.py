@@ -205,6 +205,10 @@ class MissionOptions:
     #: "predict": ArduPilot path waypoints placed so that the flight model
     #: (:mod:`uavmission.flight`) flies the plan (needs the airspeed); "plain": on the path
     placement: str = "predict"
+    #: with the placement: when the flight model still predicts a target missed by more than
+    #: the goal, plan again with a wider turn radius (:func:`uavmission.pipeline.plan_mission`);
+    #: False: keep the radius
+    widen_radius: bool = True
 
     def __post_init__(self) -> None:
         from .errors import InputError

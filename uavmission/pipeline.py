@@ -69,6 +69,7 @@ class PlannedMission:
             "vehicle": self.vehicle.summary(), "warnings": list(self.warnings),
             "stopped": t.stats.get("stopped"), "rounds": t.stats.get("iterations"),
             "placement": self.mission.meta.get("placement"),
+            "radius_search": self.mission.meta.get("radius_search"),
             **self._takeoff_summary(),
             **self._order_summary(),
         }
@@ -169,10 +170,79 @@ def plan_mission(targets, vehicle: VehicleModel, mission: MissionOptions = _MISS
         With "optimize" the result's targets, points, mission and reports are in the order
         flown and ``result.tour.order`` maps them back to the input.
     progress: optional callable(fraction_done, message) for long runs.
+
+    ArduPilot with the waypoint placement (``mission.placement="predict"``): when the flight
+    model still predicts a target missed by more than ``WIDEN_GOAL_M`` (``WIDEN_GOAL_WIND_M``
+    planned for a wind), the mission is planned again with the turn radius times each of
+    ``WIDEN_FACTORS`` in turn, and the first that meets the goal is kept (else the one that
+    misses least); the mission's meta ``radius_search`` says what was tried.
+    ``mission.widen_radius=False`` keeps the radius.
     """
+    targets = _targets(targets)
+    first = _plan_mission(targets, vehicle, mission, planner, progress=progress)
+    return _widen_for_flight(first, targets, vehicle, mission, planner, progress=progress)
+
+
+#: the flight-model radius search: factors on the turn radius tried in turn
+WIDEN_FACTORS = (1.25, 1.5, 1.75, 2.0)
+#: the largest target miss the flight model may predict before the radius is widened (m): issue
+#: #13's goals for what ArduPlane flies, in calm air and in a wind planned for
+WIDEN_GOAL_M = 2.0
+WIDEN_GOAL_WIND_M = 4.0
+
+
+def _predicted_miss(result: PlannedMission) -> float | None:
+    """The flight model's worst target miss for the mission written (None: not predicted)."""
+    pl = result.mission.meta.get("placement")
+    if not pl:
+        return None
+    return float(pl["after_miss_max_m"] if pl.get("used") else pl["before_miss_max_m"])
+
+
+def _widen_for_flight(first: PlannedMission, targets, vehicle, mission, planner, *, progress=None):
+    """``first``, or the mission planned with a wider radius where the flight model flies the
+    targets within the goal (see :func:`plan_mission`)."""
+    miss = _predicted_miss(first)
+    goal = WIDEN_GOAL_WIND_M if vehicle.wind_mps > 0 else WIDEN_GOAL_M
+    if not mission.widen_radius or miss is None or miss <= goal:
+        return first
+    tried = [(first.vehicle.turn_radius_m, miss)]
+    best, best_miss = first, miss
+    for factor in WIDEN_FACTORS:
+        try:
+            again = _plan_mission(targets, replace(vehicle, widened=factor), mission, planner, progress=progress)
+        except (InputError, PlanningError):    # e.g. no longer within the item limit: the search ends
+            break
+        miss = _predicted_miss(again)
+        if miss is None:
+            break
+        tried.append((again.vehicle.turn_radius_m, miss))
+        if miss < best_miss:
+            best, best_miss = again, miss
+        if miss <= goal:
+            break
+    search = {"goal_m": goal, "turn_radius_m": best.vehicle.turn_radius_m,
+              "tried": [{"turn_radius_m": r, "predicted_miss_max_m": m} for r, m in tried]}
+    return replace(best, mission=replace(best.mission, meta=dict(best.mission.meta, radius_search=search)))
+
+
+def radius_search_text(search: dict) -> str:
+    """One line on what the radius search did (a mission's meta ``radius_search``)."""
+    first, *wider = search["tried"]
+    tried = ", ".join(f"{t['turn_radius_m']:g} m: {t['predicted_miss_max_m']:.1f} m" for t in wider)
+    rho, rho0 = search["turn_radius_m"], first["turn_radius_m"]
+    head = (f"turn radius widened {rho0:g} -> {rho:g} m" if rho != rho0
+            else f"turn radius kept at {rho:g} m (no wider one flew the targets better)")
+    return (f"{head}: at {rho0:g} m the flight model predicts a target missed by "
+            f"{first['predicted_miss_max_m']:.1f} m (goal {search['goal_m']:g} m; tried {tried}); "
+            f"--keep-radius plans at {rho0:g} m")
+
+
+def _plan_mission(targets: Targets, vehicle: VehicleModel, mission: MissionOptions, planner: PlannerOptions,
+                  *, progress=None) -> PlannedMission:
+    """:func:`plan_mission` at the vehicle's turn radius."""
     from .plan import plan_tour
 
-    targets = _targets(targets)
     if not isinstance(vehicle, VehicleModel):
         raise InputError(f"vehicle must be a VehicleModel (VehicleModel.from_options(...)), "
                          f"got {type(vehicle).__name__}")
@@ -456,5 +526,5 @@ def json_plain(obj):
     return obj
 
 
-__all__ = ["plan_mission", "mission_from_tour", "mission_warnings", "local_frame", "PlannedMission", "json_plain", "target_ref",
-           "reorder_targets"]
+__all__ = ["plan_mission", "radius_search_text", "mission_from_tour", "mission_warnings", "local_frame",
+           "PlannedMission", "json_plain", "target_ref", "reorder_targets"]

@@ -215,6 +215,9 @@ class VehicleModel:
     #: the autopilot parameters known (:class:`uavmission.vehicle_params.ParamValue`, with their
     #: sources: options, the vehicle, a file, firmware defaults)
     params: tuple = ()
+    #: factor on the planning radius set by the flight-model radius search of
+    #: :func:`uavmission.pipeline.plan_mission` (1: none); never on ``min_turn_radius_m``
+    widened: float = 1.0
 
     @classmethod
     def from_options(cls, firmware: str = "ardupilot", *, radius_m: float | None = None,
@@ -363,11 +366,12 @@ class VehicleModel:
 
     @property
     def turn_radius_m(self) -> float:
-        """The planning radius rho: explicit, or margin * max(bank radius, L1 limit)
-        (for ArduPilot rounded up to whole metres, the unit Plane stores radii in)."""
-        if self.explicit:
+        """The planning radius rho: explicit, or margin * max(bank radius, L1 limit), times
+        ``widened`` (for ArduPilot rounded up to whole metres, the unit Plane stores radii in,
+        except an explicit radius used as given)."""
+        if self.explicit and self.widened == 1.0:
             return float(self.radius_m)
-        rho = self.margin * self.min_turn_radius_m
+        rho = self.widened * (float(self.radius_m) if self.explicit else self.margin * self.min_turn_radius_m)
         if self.profile.whole_metre_radii:  # ArduPilot stores param2 / loiter radii in whole metres
             rho = float(math.ceil(rho - 1e-9))
         return rho
@@ -403,6 +407,7 @@ class VehicleModel:
                 "l1_distance_m": self.l1_distance_m, "l1_radius_m": self.l1_radius_m,
                 "lookahead_m": self.lookahead_m if self.profile.hint == "param2_lookahead" else None,
                 "margin": None if self.explicit else self.margin, "wind_from_deg": self.wind_from_deg,
+                "widened": self.widened,
                 "parameters": [{"name": pv.name, "value": pv.value, "source": pv.source}
                                for pv in self.param_sources()]}
 

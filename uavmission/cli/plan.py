@@ -75,6 +75,10 @@ def add_planning_arguments(parser: argparse.ArgumentParser, survey: bool = False
                    help="ArduPilot: predict (default) places the path waypoints so that ArduPlane, as the "
                         "flight model predicts it, flies the plan and over every target; plain keeps them on "
                         "the path")
+    m.add_argument("--keep-radius", action="store_true",
+                   help="ArduPilot with --placement predict: plan at the turn radius given or derived even where "
+                        "the flight model predicts a target missed by more than 2 m (4 m in a --wind); by default "
+                        "the mission is planned again with a radius 1.25-2 times wider")
     p = parser.add_argument_group("planning" if not survey else "sampling")
     p.add_argument("--tolerance", type=float, metavar="M", default=1.0,
                    help="how far the waypoint polyline may leave the path (default 1 m)")
@@ -277,7 +281,8 @@ def planning_options_from_args(args: argparse.Namespace, targets=None, *, frame=
                              takeoff_pitch_deg=args.takeoff_pitch, takeoff_heading_rad=headings.get("takeoff"),
                              lead_in_m=args.lead_in, end=args.end, land_heading_rad=headings.get("land"),
                              home=home, tolerance_m=args.tolerance, max_items=args.max_items,
-                             placement=getattr(args, "placement", "predict"))
+                             placement=getattr(args, "placement", "predict"),
+                             widen_radius=not getattr(args, "keep_radius", False))
     planner = PlannerOptions(method=args.method, gap=None if gap is None else gap / 100.0,
                              max_rounds=max_rounds, time_limit_s=time_limit,
                              start_heading=headings.get("start"), end_heading=headings.get("end"),
@@ -376,7 +381,9 @@ def run(args: argparse.Namespace) -> int:
     targets = read_targets(args.targets)
     options = planning_options_from_args(args, targets)
     from ..kernels import ensure_compiled
-    ensure_compiled("order" if options.planner.optimizes_order else options.planner.method)
+    from ..pipeline import places_for_flight
+    ensure_compiled("order" if options.planner.optimizes_order else options.planner.method,
+                    flight=places_for_flight(options.vehicle, options.mission))
     planned = plan_mission(targets, *options)
 
     files: dict[str, str | bytes] = {}
@@ -446,6 +453,9 @@ def _human(s: dict) -> str:
                      f"max {pl['after_miss_max_m']:.1f} m (on the path as sampled: {pl['before_miss_max_m']:.1f} m), "
                      f"deviation from the path max {pl['after_deviation_max_m']:.1f} m "
                      f"({pl['before_deviation_max_m']:.1f} m); waypoints moved up to {pl['moved_max_m']:.1f} m")
+    from ..pipeline import radius_search_text
+    if s.get("radius_search"):
+        lines.append(radius_search_text(s["radius_search"]))
     for flag, path in s["outputs"].items():
         lines.append(f"  wrote {path}")
     return "\n".join(lines)

@@ -156,6 +156,9 @@ def prepare(path: str | Path, *, naive: bool = True, radius_m: float | None = No
     from ..params import mission_needs
     met = [n.sentence() for n in mission_needs(pm.mission) if n.name in sc.params and n.ok(sc.params[n.name])]
     notes = [w for w in pm.warnings if not any(w.startswith(m) for m in met)]
+    if pm.mission.meta.get("radius_search"):
+        from ..pipeline import radius_search_text
+        notes.append(radius_search_text(pm.mission.meta["radius_search"]))
     home = pm.mission.home
     return Prepared(name=sc.name, source=str(p), firmware=sc.firmware, targets=targets, variants=variants,
                     expect=sc.expect, fly_timeout_s=sc.fly_timeout_s,
