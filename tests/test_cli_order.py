@@ -185,7 +185,9 @@ def test_scenario_order_optimize_matches_targets_in_flying_order(tmp_path):
     names = ", ".join(f'"S{i}"' for i in range(6))
     sc = tmp_path / "o.toml"
     sc.write_text(f'[targets]\npoints = [{pts}]\nnames = [{names}]\n[vehicle]\nradius_m = {RHO}\n'
-                  '[plan]\norder = "optimize"\nstart_at = "S2"\nmax_rounds = 2\nclosed = true\n')
+                  '[plan]\norder = "optimize"\nstart_at = "S2"\nmax_rounds = 2\nclosed = true\nkeep_radius = true\n')
+    # (keep_radius: the order is what this is about, not the radius search's re-planning)
+    assert load_scenario(sc).planning_options().mission.widen_radius is False
     pr = prepare(sc, naive=True)
     flown = list(pr.targets.names)
     assert flown[0] == "S2" and sorted(flown) == [f"S{i}" for i in range(6)]

@@ -322,6 +322,34 @@ def test_upload_verify_then_download_on_px4(px4, tmp_path, capsys):
 
 
 @pytest.mark.px4
+def test_lost_parameter_answers_are_asked_for_again_on_px4(px4):
+    """The relay loses PX4's first five PARAM_VALUE answers (on a busy link the reader's socket
+    drops datagrams too): reading, and setting, MIS_TKO_LAND_REQ still succeed, the request
+    repeated within the timeout."""
+    from uavmission.link.params import read_param, set_param
+    parser = mavlink.MAVLink(None)
+    lost = []
+
+    def drop(direction, data):
+        if direction != "down" or len(lost) >= 5:
+            return False
+        if any(m.get_type() == "PARAM_VALUE" for m in parser.parse_buffer(data) or []):
+            lost.append(data)
+            return True
+        return False
+
+    px4.set_faults(0.0, drop_filter=drop)
+    try:
+        with Link(px4.url) as link:
+            ts, tc = link.wait_vehicle(30)
+            assert read_param(link, ts, tc, "MIS_TKO_LAND_REQ") == 2.0 and len(lost) == 5
+            lost.clear()
+            assert set_param(link, ts, tc, "MIS_TKO_LAND_REQ", 2) == 2.0 and len(lost) == 5
+    finally:
+        px4.set_faults(0.0)
+
+
+@pytest.mark.px4
 def test_fence_rally_and_clear_on_px4(px4):
     _fence_and_rally_then_clear(px4)
 

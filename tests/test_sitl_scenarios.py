@@ -263,6 +263,7 @@ radius_m = 80
     (GOOD + '[landing]\nend = "ditch"\n', "[landing] end: 'ditch'"),
     (GOOD + '[plan]\nmethod = "fast"\n', "[plan] method: 'fast'"),
     (GOOD + "[plan]\nclosed = 1\n", "[plan] closed: expected bool"),
+    (GOOD + '[plan]\nkeep_radius = "yes"\n', "[plan] keep_radius: expected bool"),
     (GOOD.replace('name = "t"', 'name = "t"\nfirmware = "inav"'), "[scenario] firmware: 'inav'"),
     (GOOD.replace("[targets]\n", '[targets]\nfile = "x.csv"\n'), "exactly one of points"),
     (GOOD.replace("radius_m = 80", "radius_m = 80\nradius_m = 90"), "not valid TOML"),

@@ -64,40 +64,57 @@ def _wait_value(link, ts: int, name: str, timeout_s: float):
             return msg
 
 
-def read_param(link, ts: int, tc: int, name: str, *, timeout_s: float = 2.0, attempts: int = 3) -> float | None:
-    """The vehicle's value of ``name`` (None: it has no such parameter, or never answered)."""
-    for _ in range(attempts):
-        link.send(C.MAVLink_param_request_read_message(ts, tc, name.encode("ascii"), -1))
-        msg = _wait_value(link, ts, name, timeout_s)
-        if msg is not None:
-            return _decode(msg.param_value, int(msg.param_type), _bytewise(link))
-    return None
+#: how often a parameter request is sent again while no PARAM_VALUE has answered it (s): an
+#: answer is lost with the datagram carrying it, and on a busy link that is common -- PX4 SITL at
+#: speed-up 10 streams about 5000 messages/s to its ground station, of which this Python reader
+#: took 1340/s and the socket dropped the rest (measured 2026-12-24) -- so a request is repeated
+#: often within the timeout rather than waited on; a late answer still counts
+RESEND_S = 0.5
 
 
-def set_param(link, ts: int, tc: int, name: str, value: float, *, timeout_s: float = 2.0,
-              attempts: int = 3) -> float:
+def _ask(link, ts: int, name: str, send, timeout_s: float):
+    """``send()`` every RESEND_S until a PARAM_VALUE of ``name`` comes (the message) or
+    ``timeout_s`` is over (None)."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        send()
+        msg = _wait_value(link, ts, name, min(RESEND_S, max(deadline - time.monotonic(), 0.0)))
+        if msg is not None or time.monotonic() >= deadline:
+            return msg
+
+
+def read_param(link, ts: int, tc: int, name: str, *, timeout_s: float = 6.0) -> float | None:
+    """The vehicle's value of ``name`` (None: it has no such parameter, or never answered in
+    ``timeout_s``)."""
+    msg = _ask(link, ts, name, lambda: link.send(C.MAVLink_param_request_read_message(
+        ts, tc, name.encode("ascii"), -1)), timeout_s)
+    return None if msg is None else _decode(msg.param_value, int(msg.param_type), _bytewise(link))
+
+
+def set_param(link, ts: int, tc: int, name: str, value: float, *, timeout_s: float = 6.0) -> float:
     """Set ``name`` to ``value``; returns the value the vehicle confirms. LinkError when the vehicle
-    has no such parameter or does not take the value."""
+    has no such parameter or does not take the value (within ``timeout_s`` for each: its type,
+    then the value)."""
     if not math.isfinite(value):
         raise InputError(f"--set-param {name}: {value} is not a finite number")
-    ptype = None
-    for _ in range(attempts):      # its type first: PX4 wants integers in their own encoding
-        link.send(C.MAVLink_param_request_read_message(ts, tc, name.encode("ascii"), -1))
-        msg = _wait_value(link, ts, name, timeout_s)
-        if msg is not None:
-            ptype = int(msg.param_type)
-            break
-    if ptype is None:
+    # its type first: PX4 wants integers in their own encoding
+    msg = _ask(link, ts, name, lambda: link.send(C.MAVLink_param_request_read_message(
+        ts, tc, name.encode("ascii"), -1)), timeout_s)
+    if msg is None:
         raise LinkError(f"the vehicle has no parameter {name} (no PARAM_VALUE answered PARAM_REQUEST_READ)")
+    ptype = int(msg.param_type)
     bytewise = _bytewise(link)
     got = None
-    for _ in range(attempts):
-        link.send(C.MAVLink_param_set_message(ts, tc, name.encode("ascii"), _encode(value, ptype, bytewise), ptype))
-        msg = _wait_value(link, ts, name, timeout_s)
-        if msg is not None:
-            got = _decode(msg.param_value, int(msg.param_type), bytewise)
-            if math.isclose(got, value, rel_tol=1e-6, abs_tol=1e-6):
-                return got
+    deadline = time.monotonic() + timeout_s
+    for _ in range(3):       # an answer with another value: the vehicle did not take it, asked 3 times
+        msg = _ask(link, ts, name, lambda: link.send(C.MAVLink_param_set_message(
+            ts, tc, name.encode("ascii"), _encode(value, ptype, bytewise), ptype)),
+            max(deadline - time.monotonic(), 0.0))
+        if msg is None:
+            break
+        got = _decode(msg.param_value, int(msg.param_type), bytewise)
+        if math.isclose(got, value, rel_tol=1e-6, abs_tol=1e-6):
+            return got
     raise LinkError(f"the vehicle did not take {name} = {value:g}"
                     + (f" (it answers {got:g})" if got is not None else " (no PARAM_VALUE answered PARAM_SET)"))
 
@@ -131,7 +148,7 @@ def check_mission_params(link, ts: int, tc: int, mission, set_params: dict[str, 
         say(f"set {name} = {got:g} on the vehicle")
     problems = []
     for need in mission_needs(mission):
-        value = read_param(link, ts, tc, need.name, timeout_s=1.0, attempts=2)
+        value = read_param(link, ts, tc, need.name)
         if value is None:
             problems.append(f"could not read {need.name} from the vehicle; {need.sentence()}")
         elif not need.ok(value):

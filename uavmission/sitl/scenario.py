@@ -46,6 +46,7 @@ tables or keys are refused so a typo never passes silently)::
     gap = 0.001                          # optimal: the certified gap it stops at (fraction)
     max_rounds = 200                     # optimal: the work budget (bound-refinement rounds)
     time_limit_s = 60.0                  # optimal: opt-in wall-clock cap (default: none)
+    keep_radius = false                  # true: no wider radius where the flight model flies wide
 
     [takeoff]
     altitude_m = 60.0
@@ -99,7 +100,7 @@ _TABLES: dict[str, dict[str, type | tuple]] = {
     "plan": {"method": str, "tolerance_m": (int, float), "closed": bool, "start_heading_deg": (int, float),
              "end_heading_deg": (int, float), "max_items": int, "lead_in_m": (int, float),
              "gap": (int, float), "max_rounds": int, "time_limit_s": (int, float), "order": str,
-             "start_at": (str, int), "end_at": (str, int)},
+             "start_at": (str, int), "end_at": (str, int), "keep_radius": bool},
     "takeoff": {"altitude_m": (int, float), "pitch_deg": (int, float), "heading_deg": (int, float)},
     "landing": {"end": str, "heading_deg": (int, float), "approach_alt_m": (int, float),
                 "loiter_clockwise": bool},
@@ -186,7 +187,8 @@ class Scenario:
                                  end=lnd.get("end"), land_heading_rad=heading(lnd, "heading_deg", home),
                                  land_approach_alt_m=lnd.get("approach_alt_m", 40.0),
                                  loiter_clockwise=lnd.get("loiter_clockwise"), home=self.home,
-                                 tolerance_m=p.get("tolerance_m", 1.0), max_items=p.get("max_items"))
+                                 tolerance_m=p.get("tolerance_m", 1.0), max_items=p.get("max_items"),
+                                 widen_radius=not p.get("keep_radius", False))
         method = p.get("method", "optimal")
         if last is None and "end_heading_deg" in p:
             raise InputError(f"{_where(Path(self.source), 'plan', 'end_heading_deg')}: with order = \"optimize\" "
