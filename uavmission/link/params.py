@@ -83,11 +83,16 @@ def _ask(link, ts: int, name: str, send, timeout_s: float):
             return msg
 
 
+def _read(link, ts: int, tc: int, name: str, timeout_s: float):
+    """The PARAM_VALUE answering a PARAM_REQUEST_READ of ``name`` (None: none in ``timeout_s``)."""
+    return _ask(link, ts, name, lambda: link.send(C.MAVLink_param_request_read_message(
+        ts, tc, name.encode("ascii"), -1)), timeout_s)
+
+
 def read_param(link, ts: int, tc: int, name: str, *, timeout_s: float = 6.0) -> float | None:
     """The vehicle's value of ``name`` (None: it has no such parameter, or never answered in
     ``timeout_s``)."""
-    msg = _ask(link, ts, name, lambda: link.send(C.MAVLink_param_request_read_message(
-        ts, tc, name.encode("ascii"), -1)), timeout_s)
+    msg = _read(link, ts, tc, name, timeout_s)
     return None if msg is None else _decode(msg.param_value, int(msg.param_type), _bytewise(link))
 
 
@@ -98,8 +103,7 @@ def set_param(link, ts: int, tc: int, name: str, value: float, *, timeout_s: flo
     if not math.isfinite(value):
         raise InputError(f"--set-param {name}: {value} is not a finite number")
     # its type first: PX4 wants integers in their own encoding
-    msg = _ask(link, ts, name, lambda: link.send(C.MAVLink_param_request_read_message(
-        ts, tc, name.encode("ascii"), -1)), timeout_s)
+    msg = _read(link, ts, tc, name, timeout_s)
     if msg is None:
         raise LinkError(f"the vehicle has no parameter {name} (no PARAM_VALUE answered PARAM_REQUEST_READ)")
     ptype = int(msg.param_type)
