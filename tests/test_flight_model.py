@@ -170,11 +170,12 @@ def test_a_target_waypoint_is_reached_at_the_target():
     assert last.passed or last.distance_m <= 1.0, last
 
 
-def test_a_radius_the_model_flies_wide_is_widened_until_it_flies_over_the_targets(tmp_path, capsys):
+def test_a_radius_the_model_flies_wide_is_widened_until_it_flies_over_the_targets_and_the_path(tmp_path, capsys):
     """Four of zigzag_tight's targets (134 m apart) at an 80 m radius: even placed, the flight
-    model flies a target more than 2 m off, so `plan` plans again 1.25 times wider and says so;
-    `validate --predict` flies the written mission over every target within 2 m;
-    --keep-radius (widen_radius=False) keeps 80 m."""
+    model flies a target more than 2 m off, so `plan` plans again 1.25, 1.5, ... times wider
+    until it flies every target within 2 m and the path within 8 m, and says so;
+    `validate --predict` flies the written mission over every target within 2 m; --keep-radius
+    (widen_radius=False) keeps 80 m."""
     import json
     from uavmission.mission import MissionOptions
     from uavmission.pipeline import plan_mission
@@ -194,12 +195,19 @@ def test_a_radius_the_model_flies_wide_is_widened_until_it_flies_over_the_target
     args = ["plan", str(csv), "--radius", "80", "--vehicle-params", str(parm), "--end", "loiter",
             "--home", "47.397742,8.545594,488", "-o", str(out)]
     assert main([*args, "--json"]) == 0
-    search = json.loads(capsys.readouterr().out)["radius_search"]
-    assert [r["turn_radius_m"] for r in search["tried"]] == [80.0, 100.0] and search["turn_radius_m"] == 100.0
-    assert search["tried"][0]["predicted_miss_max_m"] > 2.0 >= search["tried"][1]["predicted_miss_max_m"]
+    summary = json.loads(capsys.readouterr().out)
+    search = summary["radius_search"]
+    radii = [r["turn_radius_m"] for r in search["tried"]]
+    assert radii == [80.0 * f for f in (1.0, 1.25, 1.5, 1.75, 2.0)][:len(radii)] and len(radii) >= 2
+    assert search["turn_radius_m"] == radii[-1] == summary["vehicle"]["turn_radius_m"]
+    assert (search["goal_m"], search["deviation_goal_m"]) == (2.0, 8.0)
+    met = [r["predicted_miss_max_m"] <= 2.0 and r["predicted_deviation_max_m"] <= 8.0 for r in search["tried"]]
+    assert met == [False] * (len(radii) - 1) + [True]
     from uavmission.pipeline import radius_search_text
-    assert radius_search_text(search).startswith("turn radius widened 80 -> 100 m: at 80 m the flight model "
-                                                     "predicts a target missed by ")
+    assert radius_search_text(search).startswith(f"turn radius widened 80 -> {radii[-1]:g} m: at 80 m the "
+                                                 "flight model predicts a target missed by ")
+    assert main(args) == 0
+    assert f"widened x{radii[-1] / 80:g} for the flight model" in capsys.readouterr().out
     assert main(["validate", str(out), "--predict", "--vehicle-params", str(parm), "--radius", "80",
                  "--targets", str(csv), "--json"]) == 0
     rows = json.loads(capsys.readouterr().out)["prediction"]["targets"]

@@ -71,6 +71,39 @@ def test_flights_table_reproduced_to_half_a_metre(flights, name):
     assert sum(leg.time_s for leg in sc.legs) == pytest.approx(sc.duration_s, abs=1e-6)
 
 
+@pytest.mark.parametrize("name", ["naive", "dubins_r080_acc80"])
+def test_the_largest_deviation_is_placed_on_its_leg(flights, name):
+    """The leg and the distance into it of the largest deviation, against a brute-force scan of
+    every position sample between T1 and T10 (pyproj's own azimuthal projection, point-to-segment
+    distances to the straight legs or the planned polyline)."""
+    from pyproj import Proj
+    log, _ = flights[name]
+    t = load_targets(FLIGHTS / "targets.csv")
+    plan = load_planned_path(FLIGHTS / f"{name}.mission.json") if name != "naive" else None
+    sc = score_log(log, t.lat_deg, t.lon_deg, t.names, plan=plan)
+    proj = Proj(proj="aeqd", lat_0=float(np.mean(t.lat_deg)), lon_0=float(np.mean(t.lon_deg)), ellps="WGS84")
+    poly = np.column_stack(proj(*(plan.lon_deg, plan.lat_deg) if plan else (t.lon_deg, t.lat_deg)))
+    inside = (log.t_s >= sc.targets[0].t_s) & (log.t_s <= sc.targets[-1].t_s)
+    pts = np.column_stack(proj(log.lon_deg[inside], log.lat_deg[inside]))
+    a, b = poly[:-1], poly[1:]
+    ab = b - a
+    u = np.clip(np.einsum("pkj,kj->pk", pts[:, None, :] - a, ab) / np.einsum("kj,kj->k", ab, ab), 0.0, 1.0)
+    d = np.hypot(*(pts[:, None, :] - (a + u[..., None] * ab)).transpose(2, 0, 1)).min(axis=1)
+    k = int(np.argmax(d))
+    assert sc.deviation_max_m == pytest.approx(d[k], abs=0.5)
+    t_worst = log.t_s[inside][k]
+    leg = sc.deviation_max_leg
+    assert sc.targets[leg - 1].t_s <= t_worst + 0.5 and t_worst - 0.5 <= sc.targets[leg].t_s
+    # flown from the leg's first target to the worst sample: the samples' steps summed
+    after = (log.t_s[inside] >= sc.targets[leg - 1].t_s) & (log.t_s[inside] <= t_worst)
+    flown = float(np.hypot(*np.diff(pts[after], axis=0).T).sum()) if after.sum() > 1 else 0.0
+    assert sc.deviation_max_into_leg_m == pytest.approx(flown, abs=5.0)
+    from uavmission.sitl.report import format_score
+    a_name, b_name = t.names[leg - 1], t.names[leg]
+    assert f"({'on ' + a_name + '->' + b_name}, {sc.deviation_max_into_leg_m:.0f} m past {a_name})" \
+        in format_score(sc)
+
+
 def test_naive_planned_is_straight_legs_without_plan(flights):
     """The naive row is measured 'from the straight legs': with no --plan the score uses them."""
     log, _ = flights["naive"]

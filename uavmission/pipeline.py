@@ -172,10 +172,11 @@ def plan_mission(targets, vehicle: VehicleModel, mission: MissionOptions = _MISS
     progress: optional callable(fraction_done, message) for long runs.
 
     ArduPilot with the waypoint placement (``mission.placement="predict"``): when the flight
-    model still predicts a target missed by more than ``WIDEN_GOAL_M`` (``WIDEN_GOAL_WIND_M``
-    planned for a wind), the mission is planned again with the turn radius times each of
-    ``WIDEN_FACTORS`` in turn, and the first that meets the goal is kept (else the one that
-    misses least); the mission's meta ``radius_search`` says what was tried.
+    model still predicts a target missed by more than ``WIDEN_GOAL_M``, or the track off the
+    planned path by more than ``WIDEN_GOAL_DEVIATION_M`` (``WIDEN_GOAL_WIND_M`` and
+    ``WIDEN_GOAL_DEVIATION_WIND_M`` with a wind planned for), the mission is planned again with
+    the turn radius times each of ``WIDEN_FACTORS`` in turn; the first that meets both goals is
+    kept (else the one nearest them); the mission's meta ``radius_search`` says what was tried.
     ``mission.widen_radius=False`` keeps the radius.
     """
     targets = _targets(targets)
@@ -185,56 +186,71 @@ def plan_mission(targets, vehicle: VehicleModel, mission: MissionOptions = _MISS
 
 #: the flight-model radius search: factors on the turn radius tried in turn
 WIDEN_FACTORS = (1.25, 1.5, 1.75, 2.0)
-#: the largest target miss the flight model may predict before the radius is widened (m): issue
-#: #13's goals for what ArduPlane flies, in calm air and in a wind planned for
+#: the largest target miss and deviation from the planned path the flight model may predict
+#: before the radius is widened (m): issue #13's goals for what ArduPlane flies, in calm air and
+#: in a wind planned for
 WIDEN_GOAL_M = 2.0
 WIDEN_GOAL_WIND_M = 4.0
+WIDEN_GOAL_DEVIATION_M = 8.0
+WIDEN_GOAL_DEVIATION_WIND_M = 15.0
 
 
-def _predicted_miss(result: PlannedMission) -> float | None:
-    """The flight model's worst target miss for the mission written (None: not predicted)."""
+def _predicted(result: PlannedMission) -> tuple[float, float] | None:
+    """The flight model's worst target miss and deviation from the path (m) for the mission
+    written (None: not predicted)."""
     pl = result.mission.meta.get("placement")
     if not pl:
         return None
-    return float(pl["after_miss_max_m"] if pl.get("used") else pl["before_miss_max_m"])
+    when = "after" if pl.get("used") else "before"
+    return float(pl[f"{when}_miss_max_m"]), float(pl[f"{when}_deviation_max_m"])
 
 
 def _widen_for_flight(first: PlannedMission, targets, vehicle, mission, planner, *, progress=None):
     """``first``, or the mission planned with a wider radius where the flight model flies the
-    targets within the goal (see :func:`plan_mission`)."""
-    miss = _predicted_miss(first)
-    goal = WIDEN_GOAL_WIND_M if vehicle.wind_mps > 0 else WIDEN_GOAL_M
-    if not mission.widen_radius or miss is None or miss <= goal:
+    targets and the path within the goals (see :func:`plan_mission`)."""
+    got = _predicted(first)
+    goal = (WIDEN_GOAL_WIND_M, WIDEN_GOAL_DEVIATION_WIND_M) if vehicle.wind_mps > 0 \
+        else (WIDEN_GOAL_M, WIDEN_GOAL_DEVIATION_M)
+
+    def excess(miss_dev):
+        """How far over its goals a prediction is (<= 1: both met)."""
+        return max(miss_dev[0] / goal[0], miss_dev[1] / goal[1])
+
+    if not mission.widen_radius or got is None or excess(got) <= 1.0:
         return first
-    tried = [(first.vehicle.turn_radius_m, miss)]
-    best, best_miss = first, miss
+    tried = [(first.vehicle.turn_radius_m, got)]
+    best, best_got = first, got
     for factor in WIDEN_FACTORS:
         try:
             again = _plan_mission(targets, replace(vehicle, widened=factor), mission, planner, progress=progress)
         except (InputError, PlanningError):    # e.g. no longer within the item limit: the search ends
             break
-        miss = _predicted_miss(again)
-        if miss is None:
+        got = _predicted(again)
+        if got is None:
             break
-        tried.append((again.vehicle.turn_radius_m, miss))
-        if miss < best_miss:
-            best, best_miss = again, miss
-        if miss <= goal:
+        tried.append((again.vehicle.turn_radius_m, got))
+        if excess(got) < excess(best_got):
+            best, best_got = again, got
+        if excess(got) <= 1.0:
             break
-    search = {"goal_m": goal, "turn_radius_m": best.vehicle.turn_radius_m,
-              "tried": [{"turn_radius_m": r, "predicted_miss_max_m": m} for r, m in tried]}
+    search = {"goal_m": goal[0], "deviation_goal_m": goal[1], "turn_radius_m": best.vehicle.turn_radius_m,
+              "tried": [{"turn_radius_m": r, "predicted_miss_max_m": m, "predicted_deviation_max_m": d}
+                        for r, (m, d) in tried]}
     return replace(best, mission=replace(best.mission, meta=dict(best.mission.meta, radius_search=search)))
 
 
 def radius_search_text(search: dict) -> str:
     """One line on what the radius search did (a mission's meta ``radius_search``)."""
+    def said(t):
+        return f"{t['predicted_miss_max_m']:.1f} m / {t['predicted_deviation_max_m']:.1f} m"
+
     first, *wider = search["tried"]
-    tried = ", ".join(f"{t['turn_radius_m']:g} m: {t['predicted_miss_max_m']:.1f} m" for t in wider)
+    tried = ", ".join(f"{t['turn_radius_m']:g} m: {said(t)}" for t in wider)
     rho, rho0 = search["turn_radius_m"], first["turn_radius_m"]
     head = (f"turn radius widened {rho0:g} -> {rho:g} m" if rho != rho0
-            else f"turn radius kept at {rho:g} m (no wider one flew the targets better)")
-    return (f"{head}: at {rho0:g} m the flight model predicts a target missed by "
-            f"{first['predicted_miss_max_m']:.1f} m (goal {search['goal_m']:g} m; tried {tried}); "
+            else f"turn radius kept at {rho:g} m (no wider one came nearer the goals)")
+    return (f"{head}: at {rho0:g} m the flight model predicts a target missed by / the path left by "
+            f"{said(first)} (goals {search['goal_m']:g} / {search['deviation_goal_m']:g} m; tried {tried}); "
             f"--keep-radius plans at {rho0:g} m")
 
 

@@ -77,8 +77,9 @@ def add_planning_arguments(parser: argparse.ArgumentParser, survey: bool = False
                         "the path")
     m.add_argument("--keep-radius", action="store_true",
                    help="ArduPilot with --placement predict: plan at the turn radius given or derived even where "
-                        "the flight model predicts a target missed by more than 2 m (4 m in a --wind); by default "
-                        "the mission is planned again with a radius 1.25-2 times wider")
+                        "the flight model predicts a target missed by more than 2 m or the path left by more than "
+                        "8 m (4 / 15 m in a --wind); by default the mission is planned again with a radius "
+                        "1.25-2 times wider")
     p = parser.add_argument_group("planning" if not survey else "sampling")
     p.add_argument("--tolerance", type=float, metavar="M", default=1.0,
                    help="how far the waypoint polyline may leave the path (default 1 m)")
@@ -423,6 +424,8 @@ def run(args: argparse.Namespace) -> int:
 def _human(s: dict) -> str:
     v = s["vehicle"]
     rule = {"explicit": "as given", "bank": "bank limit x margin", "L1": "L1 limit x margin"}[v["rule"]]
+    if v.get("widened", 1.0) != 1.0:
+        rule = f"{rule}, widened x{v['widened']:g} for the flight model"
     lb = s["lower_bound_m"]
     bound = "" if lb is None else f" (lower bound {lb:.1f} m, gap {100 * s['gap']:.2f}%)"
     if s.get("stopped") == "time limit":

@@ -13,6 +13,12 @@ def _f(v, nd=1, unit=""):
     return f"{v:.{nd}f}{unit}"
 
 
+def deviation_where(sc: FlightScore) -> str:
+    """Where the flight's largest deviation from the plan is, e.g. "on T3->T4, 120 m past T3"."""
+    a, b = sc.targets[sc.deviation_max_leg - 1].name, sc.targets[sc.deviation_max_leg].name
+    return f"on {a}->{b}, {sc.deviation_max_into_leg_m:.0f} m past {a}"
+
+
 def format_score(sc: FlightScore, title: str | None = None, max_waypoints: int = 40) -> str:
     """A plain-text table: per target, per leg, the totals, waypoint switches and loiters."""
     lines = []
@@ -34,7 +40,8 @@ def format_score(sc: FlightScore, title: str | None = None, max_waypoints: int =
     if len(sc.targets) > 1:
         lines.append(f"  flown / planned ({first}->{last}): {sc.flown_m:.0f} / {sc.planned_m:.0f} m"
                      f" = {_f(sc.length_ratio, 3)}")
-        lines.append(f"  deviation from the plan: max {sc.deviation_max_m:.1f} m, mean {sc.deviation_mean_m:.1f} m")
+        lines.append(f"  deviation from the plan: max {sc.deviation_max_m:.1f} m ({deviation_where(sc)}), "
+                     f"mean {sc.deviation_mean_m:.1f} m")
         lines.append(f"  time {first}->{last}: {sc.duration_s:.1f} s")
     if sc.waypoints:
         lines.append("")

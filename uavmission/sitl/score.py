@@ -258,6 +258,8 @@ class FlightScore:
     deviation_max_m: float
     deviation_mean_m: float
     duration_s: float                   # first target -> last target
+    deviation_max_leg: int = 0          # the leg (as LegScore.leg) the largest deviation is on
+    deviation_max_into_leg_m: float = 0.0   # how far along the flown track past the leg's first target
     waypoints: tuple[WaypointSwitch, ...] = ()
     loiters: tuple[LoiterFit, ...] = ()
     notes: tuple[str, ...] = field(default=())
@@ -367,6 +369,13 @@ def score_track(t_s, lat_deg, lon_deg, targets_lat, targets_lon, *, names=(), re
         planned_legs = np.hypot(*np.diff(tgt, axis=0).T)
         planned_source = "straight legs through the targets"
     dev = distance_to_polyline(flown_part, planned_part) if len(tgt) > 1 else np.array([0.0])
+    # where the largest deviation is: the leg and the distance flown into it
+    worst_leg, into_leg = 0, 0.0
+    if len(tgt) > 1:
+        along = m.s_m[0] + np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(flown_part, axis=0).T))])
+        at = float(along[int(np.argmax(dev))])
+        worst_leg = int(np.clip(np.searchsorted(m.s_m, at, side="right"), 1, len(tgt) - 1))
+        into_leg = at - float(m.s_m[worst_leg - 1])
     legs = tuple(LegScore(leg=i + 1, flown_m=float(m.s_m[i + 1] - m.s_m[i]), planned_m=float(planned_legs[i]),
                           time_s=float(t_at[i + 1] - t_at[i])) for i in range(len(tgt) - 1))
     notes = []
@@ -378,7 +387,8 @@ def score_track(t_s, lat_deg, lon_deg, targets_lat, targets_lon, *, names=(), re
         source=source, targets=scores, legs=legs, flown_m=float(m.s_m[-1] - m.s_m[0]),
         planned_m=polyline_length(planned_part), planned_source=planned_source,
         deviation_max_m=float(dev.max()), deviation_mean_m=float(dev.mean()),
-        duration_s=float(t_at[-1] - t_at[0]), notes=tuple(notes))
+        duration_s=float(t_at[-1] - t_at[0]), deviation_max_leg=worst_leg, deviation_max_into_leg_m=into_leg,
+        notes=tuple(notes))
 
 
 def mission_targets(log: FlightLog) -> tuple[np.ndarray, np.ndarray, tuple[str, ...]]:
