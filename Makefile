@@ -28,7 +28,7 @@ demo: $(STAMP)
 	$(VENV)/bin/uavmission validate demo_out/airfield_survey.plan --airspeed 22 --firmware ardupilot
 
 test: $(STAMP)
-	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadgroup
+	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadgroup --durations=25
 
 lint: $(STAMP)
 	$(PY) -m ruff check .
