@@ -4,11 +4,11 @@ short windy flight of random targets (a home drawn anywhere between 60 S and 60 
 figure is from the flown GLOBAL_POSITION_INT track or the autopilot's own messages.
 
 The limits here are what these flights must never exceed (the goals and what the benchmark
-flew are in BENCHMARKS.md, "Flying what was planned"): every target within 5 m calm and 6 m
+flew are in BENCHMARKS.md, "Flying what was planned"): every target within 5 m calm and 4 m
 in 8 m/s of wind, deviation from the plan within 10 / 15 m, flown / planned within 2 %,
 each target's waypoint completed (ArduPlane's own "Reached/Passed waypoint #n dist Xm")
 within 6 m of it and the DO_ item after it run right then, and the prediction within 2.5 m
-(3.5 m in the wind) of the flown miss at every target.
+(3 m in the wind) of the flown miss at every target.
 """
 
 from __future__ import annotations
@@ -53,9 +53,12 @@ def test_calm_flight_flies_over_every_target(tmp_path):
 def test_windy_flight_flies_over_every_target(tmp_path):
     tlog = tmp_path / "wind.tlog"
     row = fly_cell("random-12-5", "plane", (8.0, 240.0), end="loiter", tlog=str(tlog), servo_at_targets=True)
-    # the model is weakest in wind: this flight's second and fourth targets were flown 2.6 and 3.4 m
-    # off where it predicted 0.1 and 0.9 m (three flights on 2026-12-24: 2.53-3.03 m apart)
-    _check(row, tlog, miss_limit=6.0, dev_limit=15.0, prediction_limit=3.5)
+    # the model is weakest in wind, on steep downwind turns: at the 108 m this wind derives, the
+    # placed mission's fourth target is predicted 2.6 m off and SITL flew it 4.7 m off (twice, on
+    # 2026-12-24); the radius search asks the model for 2 m in wind and widens the radius to 135 m,
+    # where SITL flew it 3.0 m off (predicted 0.9 m): within the issue's 4 m
+    assert row["rho_m"] > 108.0, row["rho_m"]
+    _check(row, tlog, miss_limit=4.0, dev_limit=15.0, prediction_limit=3.0)
 
 
 @pytest.mark.arduplane

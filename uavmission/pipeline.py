@@ -188,9 +188,10 @@ def plan_mission(targets, vehicle: VehicleModel, mission: MissionOptions = _MISS
 WIDEN_FACTORS = (1.25, 1.5, 1.75, 2.0)
 #: the largest target miss and deviation from the planned path the flight model may predict
 #: before the radius is widened (m): issue #13's goals for what ArduPlane flies, in calm air and
-#: in a wind planned for
+#: in a wind planned for -- except the miss in wind, where the goal is 4 m but the model has
+#: been measured up to 2.1 m off SITL (steep downwind turns), so the search asks it for 2 m
 WIDEN_GOAL_M = 2.0
-WIDEN_GOAL_WIND_M = 4.0
+WIDEN_GOAL_WIND_M = 2.0
 WIDEN_GOAL_DEVIATION_M = 8.0
 WIDEN_GOAL_DEVIATION_WIND_M = 15.0
 

@@ -78,7 +78,7 @@ def add_planning_arguments(parser: argparse.ArgumentParser, survey: bool = False
     m.add_argument("--keep-radius", action="store_true",
                    help="ArduPilot with --placement predict: plan at the turn radius given or derived even where "
                         "the flight model predicts a target missed by more than 2 m or the path left by more than "
-                        "8 m (4 / 15 m in a --wind); by default the mission is planned again with a radius "
+                        "8 m (15 m in a --wind); by default the mission is planned again with a radius "
                         "1.25-2 times wider")
     p = parser.add_argument_group("planning" if not survey else "sampling")
     p.add_argument("--tolerance", type=float, metavar="M", default=1.0,
