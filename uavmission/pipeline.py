@@ -173,8 +173,8 @@ def plan_mission(targets, vehicle: VehicleModel, mission: MissionOptions = _MISS
 
     ArduPilot with the waypoint placement (``mission.placement="predict"``): when the flight
     model still predicts a target missed by more than ``WIDEN_GOAL_M``, or the track off the
-    planned path by more than ``WIDEN_GOAL_DEVIATION_M`` (``WIDEN_GOAL_WIND_M`` and
-    ``WIDEN_GOAL_DEVIATION_WIND_M`` with a wind planned for), the mission is planned again with
+    planned path by more than ``WIDEN_GOAL_DEVIATION_M`` (``WIDEN_GOAL_DEVIATION_WIND_M`` with a
+    wind planned for), the mission is planned again with
     the turn radius times each of ``WIDEN_FACTORS`` in turn; the first that meets both goals is
     kept (else the one nearest them); the mission's meta ``radius_search`` says what was tried.
     ``mission.widen_radius=False`` keeps the radius.
@@ -189,9 +189,9 @@ WIDEN_FACTORS = (1.25, 1.5, 1.75, 2.0)
 #: the largest target miss and deviation from the planned path the flight model may predict
 #: before the radius is widened (m): issue #13's goals for what ArduPlane flies, in calm air and
 #: in a wind planned for -- except the miss in wind, where the goal is 4 m but the model has
-#: been measured up to 2.1 m off SITL (steep downwind turns), so the search asks it for 2 m
+#: been measured up to 2.1 m off SITL (steep downwind turns), so the search asks it for 2 m there
+#: too
 WIDEN_GOAL_M = 2.0
-WIDEN_GOAL_WIND_M = 2.0
 WIDEN_GOAL_DEVIATION_M = 8.0
 WIDEN_GOAL_DEVIATION_WIND_M = 15.0
 
@@ -210,8 +210,7 @@ def _widen_for_flight(first: PlannedMission, targets, vehicle, mission, planner,
     """``first``, or the mission planned with a wider radius where the flight model flies the
     targets and the path within the goals (see :func:`plan_mission`)."""
     got = _predicted(first)
-    goal = (WIDEN_GOAL_WIND_M, WIDEN_GOAL_DEVIATION_WIND_M) if vehicle.wind_mps > 0 \
-        else (WIDEN_GOAL_M, WIDEN_GOAL_DEVIATION_M)
+    goal = (WIDEN_GOAL_M, WIDEN_GOAL_DEVIATION_WIND_M if vehicle.wind_mps > 0 else WIDEN_GOAL_DEVIATION_M)
 
     def excess(miss_dev):
         """How far over its goals a prediction is (<= 1: both met)."""
